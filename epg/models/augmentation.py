@@ -1,0 +1,79 @@
+"""Rotation augmentation for the non-equivariant twins: rotate inputs and action labels by the same scene rotation.
+
+Angles are multiples of the orientation channel step (10 degrees for grasps, 20 for pushes, 20 for both), so a
+rotated label lands exactly on a channel. Multiples of 90 degrees permute pixels exactly; other angles interpolate
+the images (bilinear for height maps, nearest for masks and label images), cut off the workspace corners (filled
+with 0) and move labelled pixels to the pixel containing their rotated centre; labels that leave the image are
+flagged ``valid = False``. The equivariant nets need no augmentation for C6 rotations, but augmenting them with
+off-group angles (multiples of 10 or 20 degrees) is still possible.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from epg.action_space import ActionSpace, rotate_image
+
+
+def random_rotation_deg(rng: np.random.Generator, step_deg: float = 20.0, exact_only: bool = False) -> float:
+    """A uniformly random multiple of ``step_deg`` in [0, 360) (of 90 if ``exact_only``: no interpolation)."""
+    step = 90.0 if exact_only else step_deg
+    return float(step * rng.integers(0, round(360.0 / step)))
+
+
+@dataclass
+class RotatedSample:
+    """Output of ``rotation_augment``; fields are None where no input was given."""
+
+    angle_deg: float
+    images: np.ndarray | None
+    masks: np.ndarray | None
+    grasp_index: tuple[np.ndarray, np.ndarray, np.ndarray] | None
+    grasp_valid: np.ndarray | None
+    push_index: tuple[np.ndarray, np.ndarray, np.ndarray] | None
+    push_valid: np.ndarray | None
+    grasp_pose: tuple[np.ndarray, np.ndarray, np.ndarray] | None
+
+
+def _rotate_index(space: ActionSpace, index, angle_deg: float, n: int, step_deg: float):
+    k, row, col = (np.asarray(v) for v in index)
+    shift = angle_deg / step_deg
+    if not np.isclose(shift, round(shift)):
+        raise ValueError(f"rotation of {angle_deg} deg is not a multiple of the {step_deg} deg channel step")
+    x, y = space.pixel_to_xy(row, col)
+    xr, yr, _ = space.rotate_pose(x, y, 0.0, np.deg2rad(angle_deg))
+    row_r, col_r = space.xy_to_pixel(xr, yr)
+    return ((k + int(round(shift))) % n, row_r, col_r), space.in_image(row_r, col_r)
+
+
+def rotation_augment(space: ActionSpace, angle_deg: float, images: np.ndarray | None = None,
+                     masks: np.ndarray | None = None, grasp_index=None, push_index=None,
+                     grasp_pose=None) -> RotatedSample:
+    """Rotate a training sample counter-clockwise by ``angle_deg`` about the workspace centre.
+
+    Args:
+        images: ``(..., H, W)`` continuous images (height maps), bilinear for non-90 angles.
+        masks: ``(..., H, W)`` masks or integer label images, nearest-neighbour.
+        grasp_index: ``(k, row, col)`` arrays of grasp-map indices (k over ``space.n_grasp``, 180 / n_grasp steps).
+        push_index: ``(k, row, col)`` arrays of push-map indices (360 / n_push steps).
+        grasp_pose: ``(x, y, theta)`` continuous grasp poses (metres, radians), e.g. to redraw CriticNet's grasp
+            image with ``draw_grasp`` instead of interpolating it; theta is not wrapped.
+
+    Returns:
+        a ``RotatedSample``; ``*_valid`` flags the labels whose rotated pixel stays inside the image.
+    """
+    grasp, grasp_valid, push, push_valid, pose = None, None, None, None, None
+    if grasp_index is not None:
+        grasp, grasp_valid = _rotate_index(space, grasp_index, angle_deg, space.n_grasp, 180.0 / space.n_grasp)
+    if push_index is not None:
+        push, push_valid = _rotate_index(space, push_index, angle_deg, space.n_push, 360.0 / space.n_push)
+    if grasp_pose is not None:
+        pose = space.rotate_pose(*grasp_pose, np.deg2rad(angle_deg))
+    return RotatedSample(
+        angle_deg=angle_deg,
+        images=None if images is None else rotate_image(images, angle_deg),
+        masks=None if masks is None else rotate_image(masks, angle_deg, interpolation=cv2.INTER_NEAREST),
+        grasp_index=grasp, grasp_valid=grasp_valid, push_index=push, push_valid=push_valid, grasp_pose=pose)

@@ -1,0 +1,64 @@
+"""Settings of the simulated workspace, camera, gripper motions and physics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+from epg.action_space import ActionSpace
+from epg.gripper_geometry import GripperGeometry
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    image_size: int = 128
+    """Height map side in pixels (the paper's workspace at 3.125 mm/pixel for 128)."""
+    workspace_m: float = 0.4
+    """Side of the square workspace on the table, metres (paper: 40 cm)."""
+    render_rgb: bool = True
+    """Also render an RGB image with every observation (GraspNet/CriticNet/PushNet only use depth and masks)."""
+    push_distance_m: float = 0.10
+    """Length of a push (paper: 10 cm)."""
+    push_height_m: float = 0.012
+    """Height of the fingertips above the table during a push."""
+    push_speed_m_s: float = 0.25
+    grasp_depth_m: float = 0.025
+    """How far below the highest point between the jaws the fingertips go (at least min_tip_height_m above the table)."""
+    min_tip_height_m: float = 0.004
+    lift_height_m: float = 0.10
+    """How high the gripper lifts after closing; an object is lifted if it rose by at least half of this and is
+    still touched by both fingers."""
+    grip_force_n: float = 40.0
+    timestep_s: float = 1.0 / 240.0
+    solver_iterations: int = 20
+    """PyBullet's default is 50; 20 halves the time of a grasp trial with no visible change in outcomes."""
+    object_friction: float = 0.8
+    finger_friction: float = 1.2
+    rolling_friction: float = 0.0005
+    """Without rolling friction, cylinders and blobs roll out of the workspace."""
+    primitive_fraction: float = 0.35
+    """Share of primitive shapes (boxes, cylinders, triangular prisms) among a scene's objects; the rest are
+    pybullet_data's random_urdfs, scaled to fit the gripper."""
+    gripper: GripperGeometry = field(default_factory=GripperGeometry)
+
+    def validate(self) -> SimSettings:
+        problems = []
+        if self.image_size < 16 or self.image_size % 2:
+            problems.append(f"sim.image_size must be an even number >= 16 (got {self.image_size})")
+        for name in ("workspace_m", "push_distance_m", "push_height_m", "lift_height_m", "grip_force_n", "timestep_s"):
+            if getattr(self, name) <= 0:
+                problems.append(f"sim.{name} must be positive (got {getattr(self, name)})")
+        if not 0.0 <= self.primitive_fraction <= 1.0:
+            problems.append(f"sim.primitive_fraction must be in [0, 1] (got {self.primitive_fraction})")
+        if self.solver_iterations < 1:
+            problems.append(f"sim.solver_iterations must be >= 1 (got {self.solver_iterations})")
+        if problems:
+            raise ValueError("; ".join(problems))
+        return self
+
+    @property
+    def action_space(self) -> ActionSpace:
+        return ActionSpace(image_size=self.image_size, workspace_m=self.workspace_m)
+
+    @classmethod
+    def field_names(cls) -> list[str]:
+        return [f.name for f in fields(cls)]

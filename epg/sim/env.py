@@ -1,0 +1,198 @@
+"""PushGraspSim: clutter scenes, top-down observations, grasps, pushes and exact save/restore in PyBullet."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+import pybullet_data
+
+from epg.sim.actions import SimActions
+from epg.sim.camera import Observation, TopDownCamera
+from epg.sim.config import SimSettings
+from epg.sim.footprint import Footprints
+from epg.sim.gripper import FloatingGripper
+from epg.sim.objects import ObjectSpec, objects_of, spawn
+
+WALL_HEIGHT_M = 0.3
+
+
+@dataclass
+class SceneObject:
+    label: int  # id in the label image, 1..N, fixed for the object's life in the scene
+    body: int
+    spec: ObjectSpec
+
+
+@dataclass(frozen=True)
+class Placement:
+    """An object to place at (x, y) with yaw, resting on the table (used by the constrained-space layouts)."""
+
+    spec: ObjectSpec
+    x: float
+    y: float
+    yaw: float
+    color: tuple[float, float, float, float] | None = None
+
+
+class PushGraspSim(SimActions):
+    """One PyBullet client in DIRECT mode holding one scene at a time; grasps and pushes come from SimActions."""
+
+    def __init__(self, settings: SimSettings | None = None):
+        self.s = (settings or SimSettings()).validate()
+        self.space = self.s.action_space
+        self.client = p.connect(p.DIRECT)
+        self.footprints = Footprints.build(self.s.gripper, self.space.pixel_size_m)
+        self.objects: dict[int, SceneObject] = {}
+        self._states: list[int] = []
+        self._epoch = 0  # bumped whenever bodies are removed: states saved before cannot be restored
+        self._reset_world()
+
+    # ------------------------------------------------------------------------------------------------- world set-up
+    def _reset_world(self) -> None:
+        c = self.client
+        p.resetSimulation(physicsClientId=c)
+        self._states.clear()
+        self._epoch += 1
+        self.objects = {}
+        p.setGravity(0, 0, -9.81, physicsClientId=c)
+        # deterministicOverlappingPairs makes restoreState exact on stacked objects (NOTES).
+        p.setPhysicsEngineParameter(fixedTimeStep=self.s.timestep_s, numSolverIterations=self.s.solver_iterations,
+                                    deterministicOverlappingPairs=1, physicsClientId=c)
+        p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=c)
+        self.plane = p.loadURDF("plane.urdf", physicsClientId=c)
+        p.changeDynamics(self.plane, -1, lateralFriction=self.s.object_friction, physicsClientId=c)
+        p.changeVisualShape(self.plane, -1, textureUniqueId=-1, rgbaColor=[0.55, 0.55, 0.55, 1], physicsClientId=c)
+        self.gripper = FloatingGripper(c, self.s.gripper, self.s.finger_friction, self.s.grip_force_n)
+        self.camera = TopDownCamera(c, self.space, self.s.render_rgb)
+
+    def _add(self, spec: ObjectSpec, pos, orn, color=None) -> SceneObject:
+        body = spawn(self.client, spec, pos, orn, color)
+        p.changeDynamics(body, -1, lateralFriction=self.s.object_friction, rollingFriction=self.s.rolling_friction,
+                         spinningFriction=self.s.rolling_friction, physicsClientId=self.client)
+        obj = SceneObject(label=len(self.objects) + 1, body=body, spec=spec)
+        self.objects[obj.label] = obj
+        return obj
+
+    def _walls(self) -> list[int]:
+        half, t = self.space.workspace_m / 2, 0.02
+        walls = []
+        for dx, dy, hx, hy in ((1, 0, t, half + t), (-1, 0, t, half + t), (0, 1, half + t, t), (0, -1, half + t, t)):
+            col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[hx, hy, WALL_HEIGHT_M / 2], physicsClientId=self.client)
+            pos = [self.space.center_xy[0] + dx * (half + t), self.space.center_xy[1] + dy * (half + t), WALL_HEIGHT_M / 2]
+            walls.append(p.createMultiBody(0, col, -1, pos, physicsClientId=self.client))
+        return walls
+
+    def reset_scene(self, n_objects: int, seed: int, split: str = "train") -> None:
+        """A dense pile of ``n_objects`` objects of the given split, dropped and settled; same seed, same scene."""
+        if not 1 <= n_objects <= 40:
+            raise ValueError(f"n_objects must be in [1, 40], got {n_objects}")
+        rng = np.random.default_rng(seed)
+        self._reset_world()
+        prims = [s for s in objects_of(split) if s.family != "urdf"]
+        urdfs = objects_of(split, "urdf")
+        walls = self._walls()  # temporary: keep the pile inside the workspace while it settles
+        r = min(0.13, 0.03 + 0.005 * n_objects)  # drop region half-size: denser piles for more objects
+        for k in range(n_objects):
+            if rng.random() < self.s.primitive_fraction:
+                spec = prims[rng.integers(len(prims))]
+                yaw = rng.uniform(0, 2 * np.pi)
+                roll = np.pi / 2 if spec.family == "cylinder" and rng.random() < 0.5 else 0.0
+                orn = p.getQuaternionFromEuler([roll, 0, yaw])
+                color = [*rng.uniform(0.1, 0.9, 3), 1.0]
+            else:
+                spec = urdfs[rng.integers(len(urdfs))]
+                q = rng.normal(size=4)
+                orn, color = (q / np.linalg.norm(q)).tolist(), None
+            pos = [self.space.center_xy[0] + rng.uniform(-r, r), self.space.center_xy[1] + rng.uniform(-r, r),
+                   0.05 + 0.04 * k]
+            self._add(spec, pos, orn, color)
+        self.settle(max_steps=1500)
+        for w in walls:
+            p.removeBody(w, physicsClientId=self.client)
+        self.settle(max_steps=240)
+
+    def load_layout(self, placements: list[Placement]) -> None:
+        """A hand-made scene (constrained-space cases): objects placed resting on the table, then settled."""
+        self._reset_world()
+        for pl in placements:
+            z = pl.spec.dims_m[2] + 1e-4 if pl.spec.family == "box" else 0.05
+            self._add(pl.spec, [pl.x, pl.y, z], p.getQuaternionFromEuler([0, 0, pl.yaw]), pl.color)
+        self.settle(max_steps=240)
+
+    # -------------------------------------------------------------------------------------------------- physics core
+    def step(self, n: int = 1) -> None:
+        for _ in range(n):
+            p.stepSimulation(physicsClientId=self.client)
+
+    def settle(self, max_steps: int = 480, lin_tol: float = 0.01, ang_tol: float = 0.2, chunk: int = 12) -> int:
+        """Step until every object is at rest (or max_steps); returns the steps taken."""
+        steps = 0
+        while steps < max_steps:
+            self.step(chunk)
+            steps += chunk
+            if all(np.linalg.norm(v) < lin_tol and np.linalg.norm(w) < ang_tol
+                   for v, w in (p.getBaseVelocity(o.body, physicsClientId=self.client) for o in self.objects.values())):
+                self.sleep_objects()
+                break
+        return steps
+
+    def sleep_objects(self) -> None:
+        """Deactivate resting objects: Bullet then skips them until something touches them. This is what makes a
+        grasp trial cost ~0.2 ms per step instead of ~1 ms in a 15-object pile; contacts wake objects as usual."""
+        for o in self.objects.values():
+            p.changeDynamics(o.body, -1, activationState=p.ACTIVATION_STATE_SLEEP, physicsClientId=self.client)
+
+    def save_state(self) -> int:
+        sid = p.saveState(physicsClientId=self.client)
+        self._states.append(sid)
+        return sid * 1000 + self._epoch  # the epoch makes stale handles detectable
+
+    def restore_state(self, handle: int) -> None:
+        sid, epoch = divmod(handle, 1000)
+        if epoch != self._epoch % 1000 or sid not in self._states:
+            raise RuntimeError("restore_state: this state was saved before objects were removed or the scene was "
+                               "reset; PyBullet cannot restore it")
+        p.restoreState(stateId=sid, physicsClientId=self.client)
+        self.gripper.park()
+        self.sleep_objects()  # states are saved from rest; activation is not part of a saved state  # constraint targets and motor settings are not part of a saved state
+
+    def release_state(self, handle: int) -> None:
+        sid, _ = divmod(handle, 1000)
+        if sid in self._states:
+            p.removeState(sid, physicsClientId=self.client)
+            self._states.remove(sid)
+
+    # -------------------------------------------------------------------------------------------------- observation
+    def observe(self) -> Observation:
+        return self.camera.capture({o.body: o.label for o in self.objects.values()})
+
+    def object_poses(self) -> dict[int, tuple[tuple[float, float, float], tuple[float, float, float, float]]]:
+        return {k: p.getBasePositionAndOrientation(o.body, physicsClientId=self.client) for k, o in self.objects.items()}
+
+    def outside_workspace(self, margin_m: float = 0.0) -> list[int]:
+        """Labels of objects whose centre left the workspace square (or fell below the table)."""
+        half = self.space.workspace_m / 2 + margin_m
+        cx, cy = self.space.center_xy
+        return [k for k, (pos, _) in self.object_poses().items()
+                if abs(pos[0] - cx) > half or abs(pos[1] - cy) > half or pos[2] < -0.05]
+
+    def remove_object(self, label: int) -> None:
+        obj = self.objects.pop(label)
+        p.removeBody(obj.body, physicsClientId=self.client)
+        for sid in self._states:
+            p.removeState(sid, physicsClientId=self.client)
+        self._states.clear()
+        self._epoch += 1
+
+    def close(self) -> None:
+        if self.client is not None and p.isConnected(self.client):
+            p.disconnect(self.client)
+        self.client = None
+
+    def __enter__(self) -> PushGraspSim:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
