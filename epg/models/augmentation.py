@@ -1,11 +1,12 @@
 """Rotation augmentation for the non-equivariant twins: rotate inputs and action labels by the same scene rotation.
 
 Angles are multiples of the orientation channel step (10 degrees for grasps, 20 for pushes, 20 for both), so a
-rotated label lands exactly on a channel. Multiples of 90 degrees permute pixels exactly; other angles interpolate
-the images (bilinear for height maps, nearest for masks and label images), cut off the workspace corners (filled
-with 0) and move labelled pixels to the pixel containing their rotated centre; labels that leave the image are
-flagged ``valid = False``. The equivariant nets need no augmentation for C6 rotations, but augmenting them with
-off-group angles (multiples of 10 or 20 degrees) is still possible.
+rotated label lands exactly on a channel: 90 degrees works for grasp labels, not for push labels. Multiples of 90
+degrees permute pixels exactly; other angles interpolate the images (bilinear for height maps, nearest for masks
+and label images), cut off the workspace corners (filled with 0) and move labelled pixels to the pixel containing
+their rotated centre; labels that leave the image are flagged ``valid = False``. The equivariant nets need no
+augmentation for C6 rotations, but augmenting them with off-group angles (multiples of 10 or 20 degrees) is
+still possible.
 """
 
 from __future__ import annotations
@@ -19,8 +20,12 @@ from epg.action_space import ActionSpace, rotate_image
 
 
 def random_rotation_deg(rng: np.random.Generator, step_deg: float = 20.0, exact_only: bool = False) -> float:
-    """A uniformly random multiple of ``step_deg`` in [0, 360) (of 90 if ``exact_only``: no interpolation)."""
-    step = 90.0 if exact_only else step_deg
+    """A uniformly random multiple of ``step_deg`` in [0, 360).
+
+    With ``exact_only``, a multiple of lcm(step_deg, 90) instead, which needs no pixel interpolation: 90 degrees
+    for grasp steps of 10, but only 180 for push steps of 20 (90 degrees is not a push channel shift).
+    """
+    step = float(np.lcm(int(round(step_deg)), 90)) if exact_only else step_deg
     return float(step * rng.integers(0, round(360.0 / step)))
 
 

@@ -76,7 +76,10 @@ def export_for_inference(model: nn.Module) -> nn.Module:
     The wiring (skips, pooling, graph, channel permutation) already runs on plain tensors, so the copy computes
     the same outputs without escnn at run time. Plain twins are returned as an eval-mode copy.
     """
+    was_training = model.training
+    model.train()  # drops escnn's cached eval filters, which are non-leaf tensors that deepcopy refuses
     exported = copy.deepcopy(model).eval()
+    model.train(was_training)
     _replace_escnn_modules(exported)
     exported.exported = True
     return exported.requires_grad_(False).eval()

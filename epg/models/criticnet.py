@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 import torch
 import torch.nn.functional as F
-from escnn import nn as enn
 from torch import nn
 
 from epg.action_space import ActionSpace
@@ -81,6 +80,22 @@ class _ResidualBlock(nn.Module):
         return F.relu(apply_module(self.conv2, apply_module(self.conv1, x)) + skip)
 
 
+class GroupMaxPool(nn.Module):
+    """Group pooling of regular fields: max over each field's |G| channels, ``(B, F*|G|, H, W) -> (B, F, H, W)``.
+
+    The same operation as escnn's ``GroupPooling`` on regular fields, written in plain torch so that the exported
+    critic needs nothing from escnn (escnn exports ``GroupPooling`` to its own ``MaxPoolChannels``).
+    """
+
+    def __init__(self, group_order: int):
+        super().__init__()
+        self.group_order = group_order
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        b, c = x.shape[:2]
+        return x.reshape(b, c // self.group_order, self.group_order, *x.shape[2:]).amax(dim=2)
+
+
 class _CriticWiring(nn.Module):
     """stem -> [avg pool 2x -> residual blocks] per stage -> invariant pooling -> global mean & max -> MLP."""
 
@@ -100,7 +115,7 @@ class _CriticWiring(nn.Module):
             for block in stage:
                 x = block(x)
         if self.group_pool is not None:
-            x = apply_module(self.group_pool, x)
+            x = self.group_pool(x)
         pooled = torch.cat([x.mean(dim=(-2, -1)), x.amax(dim=(-2, -1))], dim=1)
         return self.head(pooled).squeeze(1)
 
@@ -137,5 +152,5 @@ class CriticNet(_CriticWiring):
                 prev = w
             stages.append(nn.ModuleList(blocks))
         self.stages = nn.ModuleList(stages)
-        self.group_pool = enn.GroupPooling(regular_type(gs, widths[-1]))
+        self.group_pool = GroupMaxPool(settings.group_order)
         self.head = _mlp_head(widths[-1])

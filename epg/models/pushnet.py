@@ -72,10 +72,10 @@ class _PushWiring(nn.Module):
 class PushNet(_PushWiring):
     """C_N-equivariant PushNet.
 
-    Departures from the paper: sizes from ``ModelSettings`` (the paper gives none); node features are masked averages of U-Net1's last
-    feature map (the paper's "feature maps ... segmented by object masks"); a single dot-product attention layer
-    on a star graph around the target (see ``graph_attention``); graph features are concatenated (not added)
-    with U-Net1's features before U-Net2.
+    Departures from the paper: sizes from ``ModelSettings`` (the paper gives none); node features are masked
+    averages of U-Net1's last feature map (the paper's "feature maps ... segmented by object masks"); a single
+    dot-product attention layer on a star graph around the target (see ``graph_attention``); graph features are
+    concatenated (not added) with U-Net1's features before U-Net2.
     """
 
     kind = "pushnet"

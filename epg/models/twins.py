@@ -1,8 +1,8 @@
 """Non-equivariant twins of GraspNet, CriticNet and PushNet: same inputs, outputs and wiring, plain torch layers.
 
 Each regular field (N channels) becomes ``twin_width_factor`` plain channels (2.0 for C6 with 3 x 3 kernels), which
-gives about the same parameter count (``epg.bench.nets`` prints both) at (6 / 2)^2 = 9x fewer multiply-adds for C6. Plain nets learn rotations only from data, so train
-them with ``epg.models.augmentation.rotation_augment``.
+gives about the same parameter count (``epg.bench.nets`` prints both) at (6 / 2)^2 = 9x fewer multiply-adds for C6.
+Plain nets learn rotations only from data, so train them with ``epg.models.augmentation.rotation_augment``.
 """
 
 from __future__ import annotations

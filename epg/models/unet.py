@@ -59,7 +59,7 @@ def plain_conv(c_in: int, c_out: int, kernel_size: int, relu: bool = True) -> nn
     return nn.Sequential(conv, nn.ReLU(inplace=True)) if relu else conv
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def twin_width_factor(group_order: int, kernel_size: int) -> float:
     """Plain channels per regular field that give a plain conv the free parameters of the equivariant one.
 

@@ -1,0 +1,84 @@
+"""DVC stage `collect`: simulated grasp data into a chunked Zarr store (resumable: rerun after a kill continues)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+from tqdm import tqdm
+
+from epg.data.collect import CollectSettings, iter_scenes, to_batch
+from epg.data.store import GraspStore, GraspStoreWriter
+from epg.report.data_report import write_data_report
+from epg.sim.config import SimSettings
+from epg.sim.objects import catalog
+from epg.tracking import mlflow_run
+from pipeline.params import load_params, section
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--params", default="params.yaml")
+    ap.add_argument("--out", default="data/grasps.zarr")
+    ap.add_argument("--metrics", default="reports/collect/metrics.json")
+    ap.add_argument("--report", default="reports/collect")
+    ap.add_argument("--no-mlflow", action="store_true")
+    args = ap.parse_args(argv)
+
+    params = load_params(args.params)
+    sim_s = section(params, "sim", SimSettings)
+    cs = section(params, "collect", CollectSettings)
+    settings = {"sim": asdict(sim_s), "collect": asdict(cs)}
+    settings["collect"].pop("workers")  # the result does not depend on it, so resuming with other workers is fine
+    settings["collect"].pop("commit_every")
+    writer = GraspStoreWriter(args.out, settings, sim_s.image_size, sim_s.action_space.pixel_size_m, cs.rgb,
+                              [s.name for s in catalog()])
+    start = writer.committed["scenes"]
+    if writer.resumed and start:
+        print(f"[collect] resuming {args.out} at scene {start}/{cs.n_scenes} ({writer.committed['grasps']} labels)")
+    run = mlflow_run("collect", settings) if not args.no_mlflow else _null()
+    t0, labels0 = time.time(), writer.committed["grasps"]
+    with run:
+        bar = tqdm(total=cs.n_scenes, initial=start, unit="scene", desc="collect", dynamic_ncols=True)
+        pending = []
+        for scene_id, result in iter_scenes(sim_s, cs, start):
+            pending.append(result)
+            if len(pending) >= cs.commit_every or scene_id == cs.n_scenes - 1:
+                writer.append(to_batch(pending, cs.rgb))
+                pending = []
+            done = writer.committed["grasps"] + sum(len(r["grasp"]["obs"]) for r in pending) - labels0
+            bar.set_postfix(labels=labels0 + done, labels_per_s=f"{done / max(time.time() - t0, 1e-6):.0f}")
+            bar.update(1)
+        bar.close()
+        writer.finish()
+        wall = time.time() - t0
+        store = GraspStore(args.out)
+        rates = write_data_report(store, args.report, settings)
+        new_labels = store.n_grasps - labels0
+        metrics = {"labels": store.n_grasps, "observations": store.n_obs, "positive_rate": rates["positive_rate"],
+                   "labels_per_s": new_labels / max(wall, 1e-6), "wall_s": wall, "workers": cs.n_workers,
+                   "resumed_at_scene": start}
+        Path(args.metrics).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.metrics).write_text(json.dumps(metrics, indent=1) + "\n")
+        if not args.no_mlflow:
+            import mlflow
+
+            mlflow.log_metrics({k: float(v) for k, v in metrics.items()})
+            mlflow.log_artifact(str(Path(args.report) / "README.md"))
+    print(f"[collect] {store.n_grasps} labels on {store.n_obs} observations, positive rate "
+          f"{rates['positive_rate']:.3f}, {metrics['labels_per_s']:.0f} labels/s, {wall:.0f} s")
+
+
+class _null:
+    def __enter__(self):
+        return None
+
+    def __exit__(self, *exc):
+        return False
+
+
+if __name__ == "__main__":
+    main()

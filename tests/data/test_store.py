@@ -1,0 +1,140 @@
+"""The grasp store: round trip, validation with clear errors, determinism, and resume after a real SIGKILL."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+import zarr
+
+from epg.data.store import GraspStore, StoreError
+
+ROOT = Path(__file__).resolve().parents[2]
+SMALL = {"profile": "default",
+         "sim": {"image_size": 32, "primitive_fraction": 0.5},
+         "collect": {"n_scenes": 4, "min_objects": 2, "max_objects": 4, "grasps_per_mask": 6,
+                     "observations_per_scene": 2, "commit_every": 1, "workers": 1, "seed": 3}}
+
+
+def _collect(tmp_path: Path, name: str, overrides: dict | None = None, wait: bool = True):
+    params = {k: dict(v) if isinstance(v, dict) else v for k, v in SMALL.items()}
+    for sec, vals in (overrides or {}).items():
+        params[sec].update(vals)
+    pfile = tmp_path / f"{name}.yaml"
+    pfile.write_text(yaml.safe_dump(params))
+    cmd = [sys.executable, "-m", "pipeline.collect", "--params", str(pfile), "--out", str(tmp_path / f"{name}.zarr"),
+           "--metrics", str(tmp_path / name / "metrics.json"), "--report", str(tmp_path / name), "--no-mlflow"]
+    if not wait:
+        return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
+    return tmp_path / f"{name}.zarr"
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    return _collect(tmp_path_factory.mktemp("ref"), "ref")
+
+
+ARRAYS = ["obs/height", "obs/label", "obs/objects", "obs/scene", "obs/step", "obs/seed", "obs/n_objects",
+          "grasp/obs", "grasp/target", "grasp/pose", "grasp/index", "grasp/label", "grasp/lifted", "grasp/reason"]
+
+
+def test_store_round_trip_is_consistent(reference):
+    s = GraspStore(reference)
+    assert s.n_obs >= 4 and s.n_grasps > 0 and s.committed["scenes"] == 4
+    height, label = s.load("obs/height"), s.load("obs/label")
+    assert height.shape == (s.n_obs, 32, 32) and height.dtype == np.float32 and label.dtype == np.uint8
+    # every grasp's target is an object visible in the observation it was tried on
+    obs, target = s.load("grasp/obs"), s.load("grasp/target")
+    assert all((label[o] == t).any() for o, t in zip(obs, target))
+    # stored action indices agree with the stored poses
+    from epg.action_space import ActionSpace
+
+    space = ActionSpace(image_size=32, workspace_m=0.4)
+    pose, index = s.load("grasp/pose"), s.load("grasp/index")
+    k, r, c = space.grasp_pose_to_index(pose[:, 0], pose[:, 1], pose[:, 2])
+    assert (k == index[:, 0]).all() and (r == index[:, 1]).all() and (c == index[:, 2]).all()
+    # success means the target itself was lifted
+    lab, lifted = s.load("grasp/label"), s.load("grasp/lifted")
+    assert ((lab == 1) == (lifted == target)).all() or (lab <= (lifted == target)).all()
+    names = [s.object_names[i] for i in s.load("obs/objects")[0] if i >= 0]
+    assert len(names) == s.load("obs/n_objects")[0] and all(n in s.object_names for n in names)
+
+
+def test_same_settings_give_identical_arrays_whatever_the_workers(reference, tmp_path):
+    again = _collect(tmp_path, "again", {"collect": {"workers": 2, "commit_every": 3}})
+    a, b = zarr.open_group(str(reference), mode="r"), zarr.open_group(str(again), mode="r")
+    for name in ARRAYS:
+        assert np.array_equal(a[name][:], b[name][:]), name
+
+
+def test_killed_collection_resumes_without_losing_or_repeating_a_scene(reference, tmp_path):
+    proc = _collect(tmp_path, "killed", wait=False)
+    path = tmp_path / "killed.zarr"
+    deadline = time.time() + 120
+    while time.time() < deadline:  # kill it once at least one scene is committed and before it finishes
+        try:
+            committed = zarr.open_group(str(path), mode="r").attrs["committed"]["scenes"]
+        except Exception:
+            committed = 0
+        if committed >= 1 or proc.poll() is not None:
+            break
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    attrs = dict(zarr.open_group(str(path), mode="r").attrs)
+    assert attrs["complete"] is False, "the run finished before it could be killed: make the test scene larger"
+    _collect(tmp_path, "killed")  # rerun: resumes
+    a, b = zarr.open_group(str(reference), mode="r"), zarr.open_group(str(path), mode="r")
+    assert b.attrs["committed"] == a.attrs["committed"]
+    for name in ARRAYS:
+        assert np.array_equal(a[name][:], b[name][:]), name
+
+
+def test_reader_names_the_array_of_a_truncated_store(reference, tmp_path):
+    import shutil
+
+    bad = tmp_path / "bad.zarr"
+    shutil.copytree(reference, bad)
+    arr = zarr.open_array(str(bad / "grasp" / "label"), mode="r+")
+    arr.resize((arr.shape[0] - 3,))
+    with pytest.raises(StoreError, match="grasp/label"):
+        GraspStore(bad)
+
+
+def test_reader_rejects_missing_wrong_schema_and_unfinished_stores(reference, tmp_path):
+    import shutil
+
+    with pytest.raises(StoreError, match="no grasp store"):
+        GraspStore(tmp_path / "nothing.zarr")
+    wrong = tmp_path / "wrong.zarr"
+    shutil.copytree(reference, wrong)
+    g = zarr.open_group(str(wrong), mode="r+")
+    g.attrs["schema_version"] = 99
+    with pytest.raises(StoreError, match="schema version 99"):
+        GraspStore(wrong)
+    g.attrs["schema_version"] = 1
+    g.attrs["complete"] = False
+    with pytest.raises(StoreError, match="did not finish"):
+        GraspStore(wrong)
+    shutil.rmtree(wrong / "obs" / "label")
+    g.attrs["complete"] = True
+    with pytest.raises(StoreError, match="obs/label"):
+        GraspStore(wrong)
+
+
+def test_bad_settings_name_the_key(tmp_path):
+    pfile = tmp_path / "bad.yaml"
+    pfile.write_text(yaml.safe_dump({"collect": {"grasps_per_mask": "many"}}))
+    r = subprocess.run([sys.executable, "-m", "pipeline.collect", "--params", str(pfile), "--out",
+                        str(tmp_path / "x.zarr"), "--no-mlflow"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode != 0 and "collect.grasps_per_mask must be an integer" in r.stderr
+    pfile.write_text(yaml.safe_dump({"collect": {"n_scene": 3}}))
+    r = subprocess.run([sys.executable, "-m", "pipeline.collect", "--params", str(pfile), "--out",
+                        str(tmp_path / "x.zarr"), "--no-mlflow"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode != 0 and "unknown key(s) ['n_scene']" in r.stderr

@@ -1,0 +1,96 @@
+"""Checkpoints load across train/eval modes; exported nets compute what the escnn nets compute."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from epg.models import (
+    ModelSettings,
+    build_model,
+    export_for_inference,
+    load_checkpoint,
+    load_weights,
+    save_checkpoint,
+    strip_escnn_buffers,
+)
+
+
+def inputs(kind: str, size: int = 32):
+    g = torch.Generator().manual_seed(0)
+    if kind == "graspnet":
+        return (torch.rand(2, 1, size, size, generator=g),)
+    if kind == "criticnet":
+        return (torch.rand(2, 4, size, size, generator=g),)
+    labels = torch.randint(0, 4, (2, size, size), generator=g)
+    return torch.rand(2, 1, size, size, generator=g), (labels == 2).float()[:, None], labels
+
+
+def outputs(model, args):
+    with torch.no_grad():
+        return model(*args)
+
+
+@pytest.mark.parametrize("kind", ["graspnet", "criticnet", "pushnet"])
+@pytest.mark.parametrize("saved_in_train_mode", [True, False])
+def test_round_trip_across_modes(tmp_path, small_settings, kind, saved_in_train_mode):
+    torch.manual_seed(0)
+    settings = small_settings(image_size=32)
+    model = build_model(kind, settings)
+    with torch.no_grad():  # move the weights away from their initial values
+        for p in model.parameters():
+            p.add_(0.01 * torch.randn_like(p))
+    model.train(saved_in_train_mode)
+    reference = outputs(model.eval(), inputs(kind))
+    model.train(saved_in_train_mode)
+    path = save_checkpoint(tmp_path / f"{kind}.pt", model)
+    assert not any(k.endswith((".filter", ".expanded_bias")) for k in torch.load(path)["state_dict"])
+
+    loaded, loaded_settings = load_checkpoint(path, train=saved_in_train_mode)  # load into the other mode...
+    assert loaded_settings == settings and loaded.training == saved_in_train_mode
+    torch.testing.assert_close(outputs(loaded.eval(), inputs(kind)), reference)
+    loaded_eval, _ = load_checkpoint(path, train=False)
+    torch.testing.assert_close(outputs(loaded_eval, inputs(kind)), reference)
+
+
+def test_load_weights_from_an_eval_mode_state_dict_refreshes_the_eval_filters(small_settings):
+    torch.manual_seed(0)
+    source = build_model("graspnet", small_settings(image_size=32)).eval()
+    eval_state = source.state_dict()
+    assert any(k.endswith(".filter") for k in eval_state)  # the trap this guards against
+    torch.manual_seed(1)
+    target = build_model("graspnet", small_settings(image_size=32)).eval()  # stale filters of other weights
+    load_weights(target, eval_state)
+    assert not target.training
+    torch.testing.assert_close(outputs(target, inputs("graspnet")), outputs(source, inputs("graspnet")))
+    train_state = build_model("graspnet", small_settings()).train().state_dict()
+    assert strip_escnn_buffers(eval_state).keys() == train_state.keys()
+
+
+def test_twin_checkpoint_and_mismatch(tmp_path, small_settings):
+    twin = build_model("criticnet", small_settings(image_size=32, equivariant=False))
+    path = save_checkpoint(tmp_path / "twin.pt", twin)
+    loaded, settings = load_checkpoint(path)
+    assert type(loaded).__name__ == "CriticNetCNN" and not settings.equivariant
+    torch.testing.assert_close(outputs(loaded, inputs("criticnet")), outputs(twin.eval(), inputs("criticnet")))
+    with pytest.raises(ValueError, match="export"):
+        save_checkpoint(tmp_path / "x.pt", export_for_inference(twin))
+
+
+@pytest.mark.parametrize("kind", ["graspnet", "criticnet", "pushnet"])
+def test_export_matches_escnn_in_either_mode(small_settings, kind):
+    torch.manual_seed(0)
+    model = build_model(kind, small_settings(image_size=32))
+    exported = export_for_inference(model)  # from train mode
+    assert model.training and not exported.training
+    assert not any(type(m).__module__.startswith("escnn") for m in exported.modules())
+    expected = outputs(model.eval(), inputs(kind))
+    torch.testing.assert_close(outputs(exported, inputs(kind)), expected, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(outputs(export_for_inference(model), inputs(kind)), expected, rtol=1e-5, atol=1e-6)
+
+
+def test_settings_round_trip_through_dict():
+    s = ModelSettings(grasp_widths=(4, 8), equivariant=False)
+    d = s.to_dict()
+    d["grasp_widths"] = list(d["grasp_widths"])  # as YAML/JSON would give it back
+    assert ModelSettings.from_dict(d) == s
