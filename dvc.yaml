@@ -5,6 +5,8 @@ stages:
       - pipeline/collect.py
       - epg/sim
       - epg/data
+      - epg/action_space.py
+      - epg/gripper_geometry.py
     params:
       - profile
       - profiles
@@ -12,7 +14,7 @@ stages:
       - collect
     outs:
       - data/grasps.zarr:
-          persist: true    # so that a killed run resumes; the store itself restarts when the settings change
+          persist: true    # so that a killed run resumes; the store restarts itself when settings or code change
       - reports/collect/README.md:
           cache: false
       - reports/collect/positive_rates.json:
@@ -20,3 +22,57 @@ stages:
     metrics:
       - reports/collect/metrics.json:
           cache: false
+
+  train_grasp:
+    cmd: python -m pipeline.train_grasp --store data/grasps.zarr --out data/models/graspnet.pt --reports reports/train_grasp
+    deps:
+      - pipeline/train_grasp.py
+      - data/grasps.zarr
+      - epg/models
+      - epg/train
+      - epg/policy
+    params:
+      - profile
+      - profiles
+      - sim
+      - model
+      - train_grasp
+    outs:
+      - data/models/graspnet.pt
+      - reports/train_grasp/settings.json:
+          cache: false
+    metrics:
+      - reports/train_grasp/metrics.json:
+          cache: false
+    plots:
+      - reports/train_grasp/curve.csv:
+          cache: false
+          x: step
+          y: [train_loss, val_bce, val_auc]
+
+  train_critic:
+    cmd: python -m pipeline.train_critic --store data/grasps.zarr --out data/models/criticnet.pt --reports reports/train_critic
+    deps:
+      - pipeline/train_critic.py
+      - data/grasps.zarr
+      - epg/models
+      - epg/train
+    params:
+      - profile
+      - profiles
+      - model
+      - train_critic
+    outs:
+      - data/models/criticnet.pt
+      - reports/train_critic/settings.json:
+          cache: false
+      - reports/train_critic/calibration.json:
+          cache: false
+    metrics:
+      - reports/train_critic/metrics.json:
+          cache: false
+    plots:
+      - reports/train_critic/curve.csv:
+          cache: false
+          x: step
+          y: [train_loss, val_mse, val_auc]

@@ -19,6 +19,22 @@ from epg.tracking import mlflow_run
 from pipeline.params import load_params, section
 
 
+CODE = ["epg/sim", "epg/data/collect.py", "epg/action_space.py", "epg/gripper_geometry.py"]
+
+
+def code_fingerprint() -> str:
+    """Hash of the source that determines the store's content."""
+    import hashlib
+
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for entry in CODE:
+        p = root / entry
+        for f in sorted(p.rglob("*.py")) if p.is_dir() else [p]:
+            h.update(f.relative_to(root).as_posix().encode() + f.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--params", default="params.yaml")
@@ -34,6 +50,7 @@ def main(argv: list[str] | None = None) -> None:
     settings = {"sim": asdict(sim_s), "collect": asdict(cs)}
     settings["collect"].pop("workers")  # the result does not depend on it, so resuming with other workers is fine
     settings["collect"].pop("commit_every")
+    settings["code_sha256"] = code_fingerprint()  # a store made by other simulator code is not resumed
     writer = GraspStoreWriter(args.out, settings, sim_s.image_size, sim_s.action_space.pixel_size_m, cs.rgb,
                               [s.name for s in catalog()])
     start = writer.committed["scenes"]

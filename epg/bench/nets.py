@@ -120,12 +120,14 @@ def full_decision(settings: ModelSettings, repeats: int) -> float:
     return median_time(decide, repeats)
 
 
-def run_benchmark(settings: ModelSettings, batch: int = 4, repeats: int = 5) -> tuple[list[dict], float]:
-    rows = []
+def run_benchmark(settings: ModelSettings, batch: int = 4, repeats: int = 5) -> tuple[list[dict], dict[str, float]]:
+    """Rows of ``bench_net`` for the three nets, equivariant then twin, and full-decision seconds of each kind."""
+    rows, decisions = [], {}
     for equivariant in (True, False):
         s = ModelSettings.from_dict({**settings.to_dict(), "equivariant": equivariant})
         rows += [bench_net(kind, s, batch, repeats) for kind in ("graspnet", "criticnet", "pushnet")]
-    return rows, full_decision(settings, repeats)
+        decisions["equivariant" if equivariant else "twin"] = full_decision(s, repeats)
+    return rows, decisions
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -138,17 +140,18 @@ def main(argv: list[str] | None = None) -> None:
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     settings = ModelSettings(image_size=args.image_size).validate()
-    rows, decision_s = run_benchmark(settings, args.batch, args.repeats)
+    load_start = os.getloadavg()[0]
+    rows, decisions = run_benchmark(settings, args.batch, args.repeats)
 
     print(f"image {args.image_size}x{args.image_size}, torch threads {args.threads}, batch {args.batch}, "
-          f"median of {args.repeats}; load average at start/end: {os.getloadavg()[0]:.2f}")
+          f"median of {args.repeats}; 1-min load average at start {load_start:.2f}, end {os.getloadavg()[0]:.2f}")
     print(f"{'net':<14}{'params':>10}{'build s':>9}{'fwd ms/img':>12}{'export ms':>11}{'train ms/img':>14}")
     for r in rows:
         print(f"{r['net']:<14}{r['params']:>10,}{r['build_s']:>9.2f}{1e3 * r['forward_s_per_image']:>12.1f}"
               f"{1e3 * r['exported_forward_s']:>11.1f}{1e3 * r['train_step_s_per_image']:>14.1f}")
-    print(f"full decision (exported GraspNet + PushNet + CriticNet, one observation, equivariant): "
-          f"{decision_s:.3f} s (target < 0.3 s)")
-    print(f"load average: {os.getloadavg()[0]:.2f}")
+    for name, seconds in decisions.items():
+        print(f"full decision, {name} (exported GraspNet + PushNet + CriticNet on one observation): "
+              f"{seconds:.3f} s (target < 0.3 s)")
 
 
 if __name__ == "__main__":

@@ -79,3 +79,10 @@ def test_export_matches_escnn(net, heights):
     exported = export_for_inference(net)
     assert not any("escnn" in type(m).__module__ for m in exported.modules())
     np.testing.assert_allclose(run(exported, heights), run(net, heights), rtol=1e-5, atol=1e-6)
+
+
+def test_90_degrees_is_not_a_symmetry_of_c6(net, heights, tools):
+    """90 degrees is exact on the pixel grid but not an element of C6: nothing ties the outputs together."""
+    space, inner = tools.action_space(48), tools.disk(48, 0.3)
+    y, y_rot = run(net, heights), run(net, rotate_image(heights, 90))
+    assert tools.relative_error(y_rot, space.rotate_grasp_map(y, 90), inner) > 2 * LOOSE_60  # measured 0.96

@@ -1,0 +1,184 @@
+"""Training samples from the grasp store: GraspNet crops with their labelled entries, CriticNet 4-map inputs.
+
+The store is opened lazily inside each process that reads it (DataLoader workers fork after the parent may have
+touched it; NOTES: forked zarr handles can deadlock). The default store (a few hundred observations) is read
+into memory once per process.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from epg.action_space import ActionSpace
+from epg.data.store import GraspStore
+from epg.models.augmentation import rotation_augment
+from epg.models.criticnet import draw_grasp
+
+
+class StoreArrays:
+    """The arrays a training process needs, read once from the store; ``split`` selects scenes."""
+
+    def __init__(self, path: str | Path, val_fraction: float, seed: int):
+        self.path, self.val_fraction, self.seed = Path(path), val_fraction, seed
+        self._loaded = False
+        store = GraspStore(self.path)  # validates now, in the parent, so errors surface before training
+        self.image_size = store.image_size
+        self.pixel_size_m = float(store.root.attrs["pixel_size_m"])
+        self.n_scenes = int(store.committed["scenes"])
+
+    @property
+    def space(self) -> ActionSpace:
+        return ActionSpace(image_size=self.image_size, workspace_m=self.image_size * self.pixel_size_m)
+
+    def load(self) -> StoreArrays:
+        if self._loaded:
+            return self
+        s = GraspStore(self.path)
+        self.height = s.load("obs/height")
+        self.label = s.load("obs/label")
+        self.obs_scene = s.load("obs/scene")
+        self.g_obs = s.load("grasp/obs").astype(np.int64)
+        self.g_index = s.load("grasp/index").astype(np.int64)
+        self.g_pose = s.load("grasp/pose")
+        self.g_label = s.load("grasp/label").astype(np.float32)
+        self.g_target = s.load("grasp/target").astype(np.int64)
+        self._loaded = True
+        return self
+
+    def val_scenes(self) -> np.ndarray:
+        """Held-out scene ids: a fixed random share of the scenes (at least one)."""
+        rng = np.random.default_rng(self.seed + 7919)
+        n_val = max(1, int(round(self.val_fraction * self.n_scenes)))
+        return np.sort(rng.choice(self.n_scenes, size=n_val, replace=False))
+
+    def grasps_of(self, split: str) -> np.ndarray:
+        self.load()
+        val = np.isin(self.obs_scene[self.g_obs], self.val_scenes())
+        return np.nonzero(val if split == "val" else ~val)[0]
+
+    def obs_of(self, split: str) -> np.ndarray:
+        self.load()
+        val = np.isin(self.obs_scene, self.val_scenes())
+        return np.nonzero(val if split == "val" else ~val)[0]
+
+
+def _crop(img: np.ndarray, row: int, col: int, size: int) -> np.ndarray:
+    """``size x size`` window of (..., H, W) centred on (row, col), zero-padded (zero = empty table) at edges."""
+    h, w = img.shape[-2:]
+    r0, c0 = row - size // 2, col - size // 2
+    out = np.zeros(img.shape[:-2] + (size, size), dtype=img.dtype)
+    rs, re = max(r0, 0), min(r0 + size, h)
+    cs, ce = max(c0, 0), min(c0 + size, w)
+    out[..., rs - r0:re - r0, cs - c0:ce - c0] = img[..., rs:re, cs:ce]
+    return out
+
+
+class GraspCropDataset(Dataset):
+    """Item: a crop of one observation's height map around a random labelled grasp, with every labelled entry of
+    that observation inside the crop (padded to ``max_labels``). Returns height (1, c, c), index (L, 3) as
+    (channel, row, col), target (L,), valid (L,)."""
+
+    def __init__(self, arrays: StoreArrays, split: str, crop_px: int, max_labels: int, augment: bool,
+                 length: int | None, seed: int):
+        """``length=None``: item i is the whole i-th observation of the split (for validation), else ``length``
+        random crops."""
+        self.a, self.split, self.crop, self.max_labels = arrays, split, crop_px, max_labels
+        self.augment, self.length, self.seed = augment, length, seed
+        self._grasps = None
+        if length is None and crop_px:
+            raise ValueError("enumerating observations needs crop_px = 0 (whole images)")
+
+    def __len__(self) -> int:
+        return self.length if self.length is not None else len(self.a.obs_of(self.split))
+
+    def __getitem__(self, i: int):
+        a = self.a.load()
+        if self._grasps is None:
+            self._grasps = self.a.grasps_of(self.split)
+            order = np.argsort(a.g_obs, kind="stable")
+            self._by_obs = np.split(order, np.searchsorted(a.g_obs[order], np.arange(1, len(a.height))))
+        rng = np.random.default_rng([self.seed, i, torch.initial_seed() % 2**31])
+        if self.length is None:
+            o = self.a.obs_of(self.split)[i]
+            g = self._by_obs[o][0] if len(self._by_obs[o]) else None
+        else:
+            g = self._grasps[rng.integers(len(self._grasps))]
+            o = a.g_obs[g]
+        size = self.crop or a.image_size
+        center_r, center_c = (a.g_index[g, 1], a.g_index[g, 2]) if self.crop else (size // 2, size // 2)
+        center_r, center_c = int(center_r), int(center_c)
+        height = _crop(a.height[o], center_r, center_c, size)
+        mine = self._by_obs[o]
+        k, r, c = a.g_index[mine, 0], a.g_index[mine, 1] - (center_r - size // 2), a.g_index[mine, 2] - (center_c - size // 2)
+        inside = (r >= 0) & (r < size) & (c >= 0) & (c < size)
+        k, r, c, y = k[inside], r[inside], c[inside], a.g_label[mine][inside]
+        if self.augment:
+            space = ActionSpace(image_size=size, workspace_m=size * a.pixel_size_m)
+            angle = float(10 * rng.integers(36))
+            rot = rotation_augment(space, angle, images=height, grasp_index=(k, r, c))
+            height = rot.images.astype(np.float32)
+            (k, r, c), keep = rot.grasp_index, rot.grasp_valid
+            k, r, c, y = k[keep], r[keep], c[keep], y[keep]
+        if len(y) > self.max_labels:
+            pick = rng.choice(len(y), self.max_labels, replace=False)
+            k, r, c, y = k[pick], r[pick], c[pick], y[pick]
+        index = np.zeros((self.max_labels, 3), np.int64)
+        target = np.zeros(self.max_labels, np.float32)
+        valid = np.zeros(self.max_labels, bool)
+        n = len(y)
+        index[:n] = np.stack([k, r, c], 1)
+        target[:n], valid[:n] = y, True
+        return torch.from_numpy(height[None].astype(np.float32)), torch.from_numpy(index), torch.from_numpy(target), \
+            torch.from_numpy(valid)
+
+
+def critic_inputs(height: np.ndarray, label: np.ndarray, target: int, pose, space: ActionSpace,
+                  crop_px: int) -> np.ndarray:
+    """CriticNet's 4 maps (height, target mask, all-object mask, drawn grasp), cropped around the grasp centre.
+
+    Departure from the paper (which feeds whole images): a ``crop_px`` window centred on the grasp, 0 = whole
+    image. The critic is invariant to rotations about the grasp centre either way.
+    """
+    x, y, theta = pose
+    maps = np.stack([height, (label == target).astype(np.float32), (label > 0).astype(np.float32),
+                     draw_grasp(space, x, y, theta)]).astype(np.float32)
+    if not crop_px:
+        return maps
+    row, col = space.xy_to_pixel(x, y)
+    return _crop(maps, int(row), int(col), crop_px)
+
+
+class CriticDataset(Dataset):
+    """Item: CriticNet inputs (4, c, c) for one labelled grasp and its label (float)."""
+
+    def __init__(self, arrays: StoreArrays, split: str, crop_px: int, augment: bool, length: int | None, seed: int):
+        self.a, self.split, self.crop, self.augment, self.seed = arrays, split, crop_px, augment, seed
+        self._grasps = None
+        self._length = length
+
+    def _ids(self) -> np.ndarray:
+        if self._grasps is None:
+            self._grasps = self.a.grasps_of(self.split)
+        return self._grasps
+
+    def __len__(self) -> int:
+        return self._length or len(self._ids())
+
+    def __getitem__(self, i: int):
+        a = self.a.load()
+        ids = self._ids()
+        rng = np.random.default_rng([self.seed, i, torch.initial_seed() % 2**31])
+        g = ids[rng.integers(len(ids))] if self._length else ids[i]
+        o = a.g_obs[g]
+        maps = critic_inputs(a.height[o], a.label[o], int(a.g_target[g]), a.g_pose[g], a.space, self.crop)
+        if self.augment:
+            size = maps.shape[-1]
+            space = ActionSpace(image_size=size, workspace_m=size * a.pixel_size_m)
+            angle = float(10 * rng.integers(36))
+            rot = rotation_augment(space, angle, images=maps[:1], masks=maps[1:])
+            maps = np.concatenate([rot.images, rot.masks]).astype(np.float32)
+        return torch.from_numpy(maps), torch.tensor(a.g_label[g], dtype=torch.float32)

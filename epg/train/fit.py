@@ -1,0 +1,68 @@
+"""Shared training loop of the step-1 stages: Lightning Trainer on CPU, MLflow logging, last-good checkpoints."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from pathlib import Path
+
+import lightning as L
+import torch
+from torch.utils.data import DataLoader
+
+from epg.models.checkpoint import save_checkpoint
+
+
+class LastGoodCheckpoint(L.Callback):
+    """After every validation with finite metrics, overwrite ``path`` with the net's weights."""
+
+    def __init__(self, path: Path, settings):
+        self.path, self.settings, self.saved = Path(path), settings, 0
+
+    def on_validation_end(self, trainer, module) -> None:
+        if trainer.sanity_checking or module.nan_stop or not module.history:
+            return
+        if not all(math.isfinite(v) for k, v in module.history[-1].items() if k.startswith("val_") and k != "val_auc"):
+            return
+        save_checkpoint(self.path, module.net, self.settings)
+        self.saved += 1
+
+
+def fit(module, train_ds, val_ds, settings, model_settings, checkpoint: Path, curve_csv: Path,
+        mlflow_run_id: str | None) -> dict:
+    """Train; returns {"history": [...], "wall_s": ..., "stopped_on_nan": bool}."""
+    torch.set_num_threads(settings.threads)
+    L.seed_everything(settings.seed, workers=True, verbose=False)
+    loader_kw = dict(batch_size=settings.batch_size, num_workers=settings.num_workers,
+                     persistent_workers=settings.num_workers > 0)
+    train_dl = DataLoader(train_ds, shuffle=False, **loader_kw)
+    val_dl = DataLoader(val_ds, shuffle=False, **loader_kw)
+    logger = False
+    if mlflow_run_id:
+        from lightning.pytorch.loggers import MLFlowLogger
+
+        from epg.tracking import EXPERIMENT, tracking_uri
+
+        logger = MLFlowLogger(experiment_name=EXPERIMENT, tracking_uri=tracking_uri(), run_id=mlflow_run_id)
+    saver = LastGoodCheckpoint(checkpoint, model_settings)
+    trainer = L.Trainer(max_epochs=settings.epochs, accelerator="cpu", devices=1, logger=logger,
+                        callbacks=[saver], enable_checkpointing=False, num_sanity_val_steps=0,
+                        log_every_n_steps=10, enable_model_summary=False, default_root_dir=str(checkpoint.parent))
+    t0 = time.time()
+    trainer.fit(module, train_dl, val_dl)
+    wall = time.time() - t0
+    if saver.saved == 0:
+        raise RuntimeError(f"training produced no finite validation: no checkpoint written to {checkpoint}")
+    curve_csv.parent.mkdir(parents=True, exist_ok=True)
+    with curve_csv.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(module.history[0]))
+        w.writeheader()
+        w.writerows(module.history)
+    return {"history": module.history, "wall_s": wall, "stopped_on_nan": module.nan_stop}
+
+
+def write_json(path: Path, obj) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(obj, indent=1) + "\n")
