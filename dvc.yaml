@@ -47,8 +47,6 @@ stages:
     plots:
       - reports/train_grasp/curve.csv:
           cache: false
-          x: step
-          y: [train_loss, val_bce, val_auc]
 
   train_critic:
     cmd: python -m pipeline.train_critic --store data/grasps.zarr --out data/models/criticnet.pt --reports reports/train_critic
@@ -74,5 +72,13 @@ stages:
     plots:
       - reports/train_critic/curve.csv:
           cache: false
-          x: step
-          y: [train_loss, val_mse, val_auc]
+
+plots:
+  - GraspNet learning curve:
+      x: step
+      y:
+        reports/train_grasp/curve.csv: [train_loss, val_bce, val_auc]
+  - CriticNet learning curve:
+      x: step
+      y:
+        reports/train_critic/curve.csv: [train_loss, val_mse, val_auc]

@@ -28,8 +28,8 @@ model:
   image_size: 128          # must equal sim.image_size
 
 train_grasp:
-  epochs: 6
-  steps_per_epoch: 100
+  epochs: 8
+  steps_per_epoch: 150
   batch_size: 8
   lr: 0.001
   crop_px: 64
@@ -38,8 +38,8 @@ train_grasp:
   seed: 0
 
 train_critic:
-  epochs: 6
-  steps_per_epoch: 100
+  epochs: 8
+  steps_per_epoch: 200
   batch_size: 16
   lr: 0.001
   crop_px: 48

@@ -18,7 +18,6 @@ from epg.sim.objects import catalog
 from epg.tracking import mlflow_run
 from pipeline.params import load_params, section
 
-
 CODE = ["epg/sim", "epg/data/collect.py", "epg/action_space.py", "epg/gripper_geometry.py"]
 
 

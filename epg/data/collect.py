@@ -162,5 +162,5 @@ def to_batch(results: list[dict], rgb: bool) -> Batch:
     obs = {k: np.concatenate([r["obs"][k] for r in results]) for k in obs_keys}
     offsets = np.cumsum([0] + [len(r["obs"]["scene"]) for r in results[:-1]])
     grasp = {k: np.concatenate([r["grasp"][k] for r in results]) for k in results[0]["grasp"]}
-    grasp["obs"] = np.concatenate([r["grasp"]["obs"] + off for r, off in zip(results, offsets)])
+    grasp["obs"] = np.concatenate([r["grasp"]["obs"] + off for r, off in zip(results, offsets, strict=False)])
     return Batch(scenes=len(results), obs=obs, grasp=grasp)

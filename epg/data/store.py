@@ -114,7 +114,7 @@ class GraspStoreWriter:
     def _truncate(self) -> None:
         """Drop rows past the committed counts (what a killed writer left half-written)."""
         for group, count in (("obs", self.committed["observations"]), ("grasp", self.committed["grasps"])):
-            for name, arr in self.root[group].arrays():
+            for _name, arr in self.root[group].arrays():
                 if arr.shape[0] != count:
                     arr.resize((count, *arr.shape[1:]))
 

@@ -9,6 +9,9 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
+HEIGHT_SCALE_PER_M = 20.0
+"""Every net multiplies its height-map input (metres) by this first, so that a 5 cm object reads as 1.0."""
+
 
 @dataclass(frozen=True)
 class ModelSettings:

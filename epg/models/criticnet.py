@@ -14,7 +14,7 @@ from torch import nn
 
 from epg.action_space import ActionSpace
 from epg.gripper_geometry import DEFAULT_GRIPPER, GripperGeometry
-from epg.models.configuration import ModelSettings
+from epg.models.configuration import HEIGHT_SCALE_PER_M, ModelSettings
 from epg.models.unet import apply_module, equivariant_conv, regular_type, rotation_gspace, trivial_type
 
 CRITIC_INPUTS = ("height", "target_mask", "object_mask", "grasp_image")
@@ -109,7 +109,8 @@ class _CriticWiring(nn.Module):
         if inputs.shape[1] != len(CRITIC_INPUTS):
             raise ValueError(f"CriticNet expects {len(CRITIC_INPUTS)} input channels {CRITIC_INPUTS}, "
                              f"got {inputs.shape[1]}")
-        x = apply_module(self.stem, inputs)
+        scale = inputs.new_tensor([HEIGHT_SCALE_PER_M, 1.0, 1.0, 1.0]).view(1, -1, 1, 1)
+        x = apply_module(self.stem, inputs * scale)
         for stage in self.stages:
             x = F.avg_pool2d(x, 2)
             for block in stage:

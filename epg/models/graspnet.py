@@ -15,7 +15,7 @@ import torch
 from escnn import nn as enn
 from torch import nn
 
-from epg.models.configuration import ModelSettings
+from epg.models.configuration import HEIGHT_SCALE_PER_M, ModelSettings
 from epg.models.unet import EquivariantUNet, rotation_gspace, trivial_type
 
 
@@ -51,4 +51,4 @@ class GraspNet(nn.Module):
         self.register_buffer("channel_order", orientation_permutation(out_type.size, quotient.size), persistent=False)
 
     def forward(self, height: torch.Tensor) -> torch.Tensor:
-        return self.unet(height).index_select(1, self.channel_order)
+        return self.unet(height * HEIGHT_SCALE_PER_M).index_select(1, self.channel_order)

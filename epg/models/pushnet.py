@@ -15,7 +15,7 @@ import torch
 from escnn import nn as enn
 from torch import nn
 
-from epg.models.configuration import ModelSettings
+from epg.models.configuration import HEIGHT_SCALE_PER_M, ModelSettings
 from epg.models.graph_attention import (
     GraphAttention,
     broadcast_nodes,
@@ -54,7 +54,7 @@ class _PushWiring(nn.Module):
                 sample give empty masks, which get no node, no edge and no broadcast.
         """
         target_mask = target_mask.to(height.dtype)
-        feats = self.unet1(torch.cat([height, target_mask], dim=1))
+        feats = self.unet1(torch.cat([height * HEIGHT_SCALE_PER_M, target_mask], dim=1))
         masks = object_masks(labels).to(feats.dtype)
         if target_id is None:
             target = target_index(masks, target_mask)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from epg.models.configuration import ModelSettings
+from epg.models.configuration import HEIGHT_SCALE_PER_M, ModelSettings
 from epg.models.criticnet import CRITIC_INPUTS, _CriticWiring, _mlp_head, _ResidualBlock
 from epg.models.graph_attention import GraphAttention
 from epg.models.pushnet import PUSH_UNET1_INPUTS, _PushWiring
@@ -33,7 +33,7 @@ class GraspNetCNN(nn.Module):
                          settings.kernel_size, settings.unet_convs_per_level)
 
     def forward(self, height: torch.Tensor) -> torch.Tensor:
-        return self.unet(height)
+        return self.unet(height * HEIGHT_SCALE_PER_M)
 
 
 class CriticNetCNN(_CriticWiring):

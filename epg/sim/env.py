@@ -156,7 +156,8 @@ class PushGraspSim(SimActions):
                                "reset; PyBullet cannot restore it")
         p.restoreState(stateId=sid, physicsClientId=self.client)
         self.gripper.park()
-        self.sleep_objects()  # states are saved from rest; activation is not part of a saved state  # constraint targets and motor settings are not part of a saved state
+        # constraint targets, motor settings and activation are not part of a saved state (saved from rest)
+        self.sleep_objects()
 
     def release_state(self, handle: int) -> None:
         sid, _ = divmod(handle, 1000)

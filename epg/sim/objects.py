@@ -83,7 +83,7 @@ def _urdf_path(name: str) -> Path:
     return Path(pybullet_data.getDataPath()) / "random_urdfs" / idx / f"{idx}.urdf"
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def urdf_scale(name: str) -> float:
     """globalScaling that gives the object its library size, from the mesh's vertex extents (no PyBullet needed)."""
     urdf = _urdf_path(name)
@@ -107,7 +107,9 @@ def _prism_vertices(side: float, height: float) -> list[list[float]]:
 def spawn(client: int, spec: ObjectSpec, position, orientation, color=None) -> int:
     """Create one object in the given PyBullet client; returns its body id."""
     if spec.family == "urdf":
-        body = p.loadURDF(str(_urdf_path(spec.name)), position, orientation, globalScaling=urdf_scale(spec.name), useMaximalCoordinates=True,
+        # maximal coordinates: single rigid bodies, which Bullet can put to sleep (5x cheaper steps in a pile)
+        body = p.loadURDF(str(_urdf_path(spec.name)), position, orientation, globalScaling=urdf_scale(spec.name),
+                          useMaximalCoordinates=True,
                           physicsClientId=client)
         p.changeDynamics(body, -1, mass=spec.mass_kg, physicsClientId=client)
         if color is not None:

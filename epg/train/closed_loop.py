@@ -6,7 +6,6 @@ For each scene every object is the target once: GraspNet's best grasp on the tar
 
 from __future__ import annotations
 
-import numpy as np
 import torch
 
 from epg.policy.grasping import best_grasp_in_mask, grasp_map

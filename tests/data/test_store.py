@@ -51,7 +51,7 @@ def test_store_round_trip_is_consistent(reference):
     assert height.shape == (s.n_obs, 32, 32) and height.dtype == np.float32 and label.dtype == np.uint8
     # every grasp's target is an object visible in the observation it was tried on
     obs, target = s.load("grasp/obs"), s.load("grasp/target")
-    assert all((label[o] == t).any() for o, t in zip(obs, target))
+    assert all((label[o] == t).any() for o, t in zip(obs, target, strict=False))
     # stored action indices agree with the stored poses
     from epg.action_space import ActionSpace
 

@@ -113,7 +113,7 @@ def test_height_map_shows_a_box_at_the_right_pixels_and_height(sim):
 def test_label_image_ids_match_the_bodies(sim):
     sim.reset_scene(8, seed=2)
     obs = sim.observe()
-    for k, o in sim.objects.items():
+    for k, _o in sim.objects.items():
         pos = sim.object_poses()[k][0]
         r, c = sim.space.xy_to_pixel(pos[0], pos[1])
         mask = obs.label == k
