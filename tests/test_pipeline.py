@@ -1,0 +1,60 @@
+"""End to end: the real stage scripts, chained on tiny settings (what `dvc repro` runs, without DVC)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
+    params = {
+        "profile": "default",
+        "sim": {"image_size": 32},
+        "collect": {"n_scenes": 3, "min_objects": 2, "max_objects": 3, "grasps_per_mask": 6, "workers": 1},
+        "model": {"image_size": 32},
+        "train_grasp": {"epochs": 2, "steps_per_epoch": 2, "batch_size": 2, "crop_px": 16,
+                        "closed_loop_counts": [2], "closed_loop_scenes": 1, "val_fraction": 0.34},
+        "train_critic": {"epochs": 1, "steps_per_epoch": 2, "batch_size": 4, "crop_px": 16, "val_fraction": 0.34},
+    }
+    pfile = tmp_path / "params.yaml"
+    pfile.write_text(yaml.safe_dump(params))
+    store = tmp_path / "grasps.zarr"
+
+    def run(*args):
+        r = subprocess.run([sys.executable, "-m", *args, "--params", str(pfile), "--no-mlflow"], cwd=ROOT,
+                           capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr[-3000:]
+
+    run("pipeline.collect", "--out", str(store), "--metrics", str(tmp_path / "c/metrics.json"),
+        "--report", str(tmp_path / "c"))
+    run("pipeline.train_grasp", "--store", str(store), "--out", str(tmp_path / "g.pt"), "--reports",
+        str(tmp_path / "g"))
+    run("pipeline.train_critic", "--store", str(store), "--out", str(tmp_path / "c.pt"), "--reports",
+        str(tmp_path / "cr"))
+
+    collect = json.loads((tmp_path / "c/metrics.json").read_text())
+    assert collect["labels"] > 0 and 0 <= collect["positive_rate"] <= 1
+    assert (tmp_path / "c/README.md").read_text().count("![](") >= 1
+    grasp = json.loads((tmp_path / "g/metrics.json").read_text())
+    assert grasp["epochs_done"] == 2 and 0 <= grasp["gsr"] <= 1 and np.isfinite(grasp["val_bce"])
+    curve = (tmp_path / "g/curve.csv").read_text().splitlines()
+    assert curve[0].startswith("epoch,step,train_loss") and len(curve) == 3
+    critic = json.loads((tmp_path / "cr/metrics.json").read_text())
+    assert np.isfinite(critic["val_mse"]) and critic["epochs_done"] == 1
+
+    from epg.models.checkpoint import load_checkpoint
+
+    for ckpt, kind in (("g.pt", "graspnet"), ("c.pt", "criticnet")):
+        net, settings = load_checkpoint(tmp_path / ckpt)
+        assert net.kind == kind and settings.image_size == 32
+
+
+def test_stage_reports_a_missing_store_clearly(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "pipeline.train_grasp", "--store", str(tmp_path / "none.zarr"),
+                        "--no-mlflow"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode != 0 and "no grasp store" in r.stderr and "dvc repro collect" in r.stderr
