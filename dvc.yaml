@@ -1,6 +1,6 @@
 stages:
   collect:
-    cmd: python -m pipeline.collect --out data/grasps.zarr --metrics reports/collect/metrics.json --report reports/collect
+    cmd: python -m pipeline.collect --out data/grasps.zarr --report reports/collect
     deps:
       - pipeline/collect.py
       - epg/sim
@@ -18,6 +18,8 @@ stages:
       - reports/collect/README.md:
           cache: false
       - reports/collect/positive_rates.json:
+          cache: false
+      - reports/collect/pictures:
           cache: false
     metrics:
       - reports/collect/metrics.json:

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
-import json
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -15,7 +13,7 @@ from epg.data.store import GraspStore, GraspStoreWriter
 from epg.report.data_report import write_data_report
 from epg.sim.config import SimSettings
 from epg.sim.objects import catalog
-from epg.tracking import mlflow_run
+from pipeline.common import finish, stage_parser, tracked
 from pipeline.params import load_params, section
 
 CODE = ["epg/sim", "epg/data/collect.py", "epg/action_space.py", "epg/gripper_geometry.py"]
@@ -35,13 +33,7 @@ def code_fingerprint() -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--params", default="params.yaml")
-    ap.add_argument("--out", default="data/grasps.zarr")
-    ap.add_argument("--metrics", default="reports/collect/metrics.json")
-    ap.add_argument("--report", default="reports/collect")
-    ap.add_argument("--no-mlflow", action="store_true")
-    args = ap.parse_args(argv)
+    args = stage_parser(__doc__, out="data/grasps.zarr", report="reports/collect").parse_args(argv)
 
     params = load_params(args.params)
     sim_s = section(params, "sim", SimSettings)
@@ -55,9 +47,8 @@ def main(argv: list[str] | None = None) -> None:
     start = writer.committed["scenes"]
     if writer.resumed and start:
         print(f"[collect] resuming {args.out} at scene {start}/{cs.n_scenes} ({writer.committed['grasps']} labels)")
-    run = mlflow_run("collect", settings) if not args.no_mlflow else _null()
     t0, labels0 = time.time(), writer.committed["grasps"]
-    with run:
+    with tracked("collect", settings, not args.no_mlflow) as run:
         bar = tqdm(total=cs.n_scenes, initial=start, unit="scene", desc="collect", dynamic_ncols=True)
         pending = []
         for scene_id, result in iter_scenes(sim_s, cs, start):
@@ -77,23 +68,7 @@ def main(argv: list[str] | None = None) -> None:
         metrics = {"labels": store.n_grasps, "observations": store.n_obs, "positive_rate": rates["positive_rate"],
                    "labels_per_s": new_labels / max(wall, 1e-6), "wall_s": wall, "workers": cs.n_workers,
                    "resumed_at_scene": start}
-        Path(args.metrics).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.metrics).write_text(json.dumps(metrics, indent=1) + "\n")
-        if not args.no_mlflow:
-            import mlflow
-
-            mlflow.log_metrics({k: float(v) for k, v in metrics.items()})
-            mlflow.log_artifact(str(Path(args.report) / "README.md"))
-    print(f"[collect] {store.n_grasps} labels on {store.n_obs} observations, positive rate "
-          f"{rates['positive_rate']:.3f}, {metrics['labels_per_s']:.0f} labels/s, {wall:.0f} s")
-
-
-class _null:
-    def __enter__(self):
-        return None
-
-    def __exit__(self, *exc):
-        return False
+        finish("collect", run, metrics, args.report, artifacts=(Path(args.report) / "README.md",))
 
 
 if __name__ == "__main__":

@@ -30,8 +30,7 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
                            capture_output=True, text=True)
         assert r.returncode == 0, r.stderr[-3000:]
 
-    run("pipeline.collect", "--out", str(store), "--metrics", str(tmp_path / "c/metrics.json"),
-        "--report", str(tmp_path / "c"))
+    run("pipeline.collect", "--out", str(store), "--report", str(tmp_path / "c"))
     run("pipeline.train_grasp", "--store", str(store), "--out", str(tmp_path / "g.pt"), "--reports",
         str(tmp_path / "g"))
     run("pipeline.train_critic", "--store", str(store), "--out", str(tmp_path / "c.pt"), "--reports",

@@ -36,32 +36,28 @@ KIND = "epg-grasp-store"
 MAX_OBJECTS = 40
 GRASP_REASONS = ("lifted", "wrong_object", "empty", "collision", "outside", "missed", "slipped")
 
-# (dtype, trailing shape builder, rows per chunk, chunks per shard). Chunks are ~1 MB; shards stay small enough
-# that appending (which rewrites the last shard) is cheap, and a paper-size store stays in the tens of files.
+CHUNK_BYTES = 2**20  # about 1 MB per chunk (before compression), along the sample axis only
+CHUNKS_PER_SHARD = 8  # appending rewrites the last shard: small shards keep that cheap; a paper-size store is
+# still only a few hundred files
+
+
 def _obs_arrays(h: int, w: int, rgb: bool) -> dict:
-    arrays = {
-        "obs/height": ("float32", (h, w), max(1, 2**20 // (4 * h * w)), 8),
-        "obs/label": ("uint8", (h, w), max(1, 2**20 // (h * w)), 8),
-        "obs/objects": ("int16", (MAX_OBJECTS,), 8192, 8),
-        "obs/scene": ("int32", (), 65536, 8),
-        "obs/step": ("int16", (), 65536, 8),
-        "obs/seed": ("int64", (), 65536, 8),
-        "obs/n_objects": ("int16", (), 65536, 8),
-    }
+    """name -> (dtype, trailing shape) of the observation arrays."""
+    arrays = {"obs/height": ("float32", (h, w)), "obs/label": ("uint8", (h, w)),
+              "obs/objects": ("int16", (MAX_OBJECTS,)), "obs/scene": ("int32", ()), "obs/step": ("int16", ()),
+              "obs/seed": ("int64", ()), "obs/n_objects": ("int16", ())}
     if rgb:
-        arrays["obs/rgb"] = ("uint8", (h, w, 3), max(1, 2**20 // (3 * h * w)), 8)
+        arrays["obs/rgb"] = ("uint8", (h, w, 3))
     return arrays
 
 
-GRASP_ARRAYS = {
-    "grasp/obs": ("int32", (), 2**18, 8),
-    "grasp/target": ("uint8", (), 2**18, 8),
-    "grasp/pose": ("float32", (3,), 2**16, 8),
-    "grasp/index": ("int16", (3,), 2**17, 8),
-    "grasp/label": ("uint8", (), 2**18, 8),
-    "grasp/lifted": ("uint8", (), 2**18, 8),
-    "grasp/reason": ("uint8", (), 2**18, 8),
-}
+GRASP_ARRAYS = {"grasp/obs": ("int32", ()), "grasp/target": ("uint8", ()), "grasp/pose": ("float32", (3,)),
+                "grasp/index": ("int16", (3,)), "grasp/label": ("uint8", ()), "grasp/lifted": ("uint8", ()),
+                "grasp/reason": ("uint8", ())}
+
+
+def chunk_rows(dtype: str, tail: tuple[int, ...]) -> int:
+    return max(1, CHUNK_BYTES // (np.dtype(dtype).itemsize * int(np.prod(tail, dtype=np.int64))))
 
 
 class StoreError(ValueError):
@@ -99,9 +95,10 @@ class GraspStoreWriter:
         if not self.resumed:
             self.root = zarr.open_group(str(self.path), mode="w")
             specs = {**_obs_arrays(image_size, image_size, rgb), **GRASP_ARRAYS}
-            for name, (dtype, tail, rows, per_shard) in specs.items():
+            for name, (dtype, tail) in specs.items():
+                rows = chunk_rows(dtype, tail)
                 self.root.create_array(name, shape=(0, *tail), dtype=dtype, chunks=(rows, *tail),
-                                       shards=(rows * per_shard, *tail), fill_value=0)
+                                       shards=(rows * CHUNKS_PER_SHARD, *tail), fill_value=0)
             self.root.attrs.update({
                 "kind": KIND, "schema_version": SCHEMA_VERSION, "settings": settings, "fingerprint": fingerprint,
                 "image_size": image_size, "pixel_size_m": pixel_size_m, "rgb": rgb,
@@ -163,7 +160,7 @@ class GraspStore:
         self.object_names = list(a["object_names"])
         h = self.image_size
         expected = {**_obs_arrays(h, h, bool(a["rgb"])), **GRASP_ARRAYS}
-        for name, (dtype, tail, _, _) in expected.items():
+        for name, (dtype, tail) in expected.items():
             rows = self.committed["observations"] if name.startswith("obs/") else self.committed["grasps"]
             try:
                 arr = self.root[name]

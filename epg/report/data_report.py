@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -31,9 +32,13 @@ def positive_rates(store: GraspStore) -> dict:
 
 
 def write_data_report(store: GraspStore, out_dir: str | Path, settings: dict, n_pictures: int = 4,
-                      grasps_per_picture: int = 60) -> dict:
+                      grasps_per_picture: int = 24) -> dict:
+    """``README.md`` and ``positive_rates.json`` in out_dir, pictures in out_dir/pictures (rewritten whole)."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    pics = out / "pictures"
+    if pics.exists():
+        shutil.rmtree(pics)
+    pics.mkdir(parents=True)
     rates = positive_rates(store)
     (out / "positive_rates.json").write_text(json.dumps(rates, indent=1))
     space = ActionSpace(image_size=store.image_size, workspace_m=store.image_size * store.root.attrs["pixel_size_m"])
@@ -42,23 +47,26 @@ def write_data_report(store: GraspStore, out_dir: str | Path, settings: dict, n_
     rng = np.random.default_rng(0)
     pictures = []
     for i in np.linspace(0, store.n_obs - 1, min(n_pictures, store.n_obs)).astype(int):
-        img = render_scene(store["obs/height"][i], store["obs/label"][i])
+        scene = render_scene(store["obs/height"][i], store["obs/label"][i])
+        img = scene.copy()
         idx = np.nonzero(obs_of == i)[0]
         for j in rng.choice(idx, size=min(grasps_per_picture, len(idx)), replace=False):
-            draw_grasp(img, space, *pose[j], GREEN if label[j] else RED)
-        name = f"grasps_obs{i:05d}.png"
-        save_png(out / name, img)
+            draw_grasp(img, space, *pose[j], GREEN if label[j] else RED, filled_fingers=False)
+        name = f"pictures/grasps_obs{i:05d}.png"
+        save_png(out / name, np.concatenate([scene, np.full((scene.shape[0], 8, 3), 255, np.uint8), img], axis=1))
         pictures.append(name)
     counts = sorted(rates["by_object_count"].items())
     lines = ["# Grasp data report", "", "Produced by `dvc repro collect` with these settings:", "", "```json",
              json.dumps(settings, indent=1), "```", "",
              f"{rates['grasps']} labelled grasps on {rates['observations']} observations; positive rate "
-             f"{rates['positive_rate']:.3f}.", "", "| objects in scene | grasps | positive rate |", "|---|---|---|"]
+             f"{rates['positive_rate']:.3f}.", "",
+             "| objects in the observation | grasps | positive rate |", "|---|---|---|"]
     lines += [f"| {n} | {v['grasps']} | {v['positive_rate']:.3f} |" for n, v in counts]
     objs = sorted(rates["by_object"].items(), key=lambda kv: -kv[1]["grasps"])
     lines += ["", "Positive rate by object (the 15 most sampled; all in positive_rates.json):", "",
               "| object | grasps | positive rate |", "|---|---|---|"]
     lines += [f"| {k} | {v['grasps']} | {v['positive_rate']:.3f} |" for k, v in objs[:15]]
-    lines += ["", "Sampled grasps (green: success, red: failure):", ""] + [f"![]({p})" for p in pictures]
+    lines += ["", "Height maps with masks, and a random subset of the sampled grasps (green: success, red: "
+              "failure; jaw gap and finger outlines):", ""] + [f"![]({p})" for p in pictures]
     (out / "README.md").write_text("\n".join(lines) + "\n")
     return rates

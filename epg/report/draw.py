@@ -38,17 +38,22 @@ def _to_px(space: ActionSpace, x, y, scale: int) -> tuple[float, float]:
 
 
 def draw_grasp(img: np.ndarray, space: ActionSpace, x: float, y: float, theta: float, color, scale: int = 4,
-               g: GripperGeometry = DEFAULT_GRIPPER, thickness: int = 1) -> None:
-    """Grasp rectangle (jaw gap) with the two fingers as filled blocks, as in the paper's figures."""
+               g: GripperGeometry = DEFAULT_GRIPPER, thickness: int = 1, filled_fingers: bool = True) -> None:
+    """Grasp rectangle (jaw gap) with the two fingers as blocks, as in the paper's figures."""
     d, n = np.array([np.cos(theta), np.sin(theta)]), np.array([-np.sin(theta), np.cos(theta)])
     half_open, half_w = g.opening_m / 2, g.finger_width_m / 2
-    corners = [np.array([x, y]) + sa * half_open * d + sb * half_w * n for sa, sb in ((1, 1), (1, -1), (-1, -1), (-1, 1))]
+    signs = ((1, 1), (1, -1), (-1, -1), (-1, 1))
+    corners = [np.array([x, y]) + sa * half_open * d + sb * half_w * n for sa, sb in signs]
     pts = np.array([_to_px(space, *c, scale) for c in corners], np.float32)
     cv2.polylines(img, [np.round(pts).astype(np.int32)], True, color, thickness, cv2.LINE_AA)
     for c in g.finger_centres(x, y, theta):
-        fc = [c + sa * g.finger_thickness_m / 2 * d + sb * half_w * n for sa, sb in ((1, 1), (1, -1), (-1, -1), (-1, 1))]
+        fc = [c + sa * g.finger_thickness_m / 2 * d + sb * half_w * n for sa, sb in signs]
         fp = np.array([_to_px(space, *q, scale) for q in fc], np.float32)
-        cv2.fillPoly(img, [np.round(fp).astype(np.int32)], color, cv2.LINE_AA)
+        poly = [np.round(fp).astype(np.int32)]
+        if filled_fingers:
+            cv2.fillPoly(img, poly, color, cv2.LINE_AA)
+        else:
+            cv2.polylines(img, poly, True, color, thickness, cv2.LINE_AA)
 
 
 def draw_push(img: np.ndarray, space: ActionSpace, x: float, y: float, theta: float, distance_m: float,

@@ -22,7 +22,8 @@ class SimSettings:
     """Height of the fingertips above the table during a push."""
     push_speed_m_s: float = 0.25
     grasp_depth_m: float = 0.025
-    """How far below the highest point between the jaws the fingertips go (at least min_tip_height_m above the table)."""
+    """How far below the highest point between the jaws the fingertips go (but at least min_tip_height_m above
+    the table)."""
     min_tip_height_m: float = 0.004
     lift_height_m: float = 0.10
     """How high the gripper lifts after closing; an object is lifted if it rose by at least half of this and is

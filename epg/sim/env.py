@@ -79,8 +79,10 @@ class PushGraspSim(SimActions):
         half, t = self.space.workspace_m / 2, 0.02
         walls = []
         for dx, dy, hx, hy in ((1, 0, t, half + t), (-1, 0, t, half + t), (0, 1, half + t, t), (0, -1, half + t, t)):
-            col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[hx, hy, WALL_HEIGHT_M / 2], physicsClientId=self.client)
-            pos = [self.space.center_xy[0] + dx * (half + t), self.space.center_xy[1] + dy * (half + t), WALL_HEIGHT_M / 2]
+            col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[hx, hy, WALL_HEIGHT_M / 2],
+                                         physicsClientId=self.client)
+            cx, cy = self.space.center_xy
+            pos = [cx + dx * (half + t), cy + dy * (half + t), WALL_HEIGHT_M / 2]
             walls.append(p.createMultiBody(0, col, -1, pos, physicsClientId=self.client))
         return walls
 
@@ -170,7 +172,8 @@ class PushGraspSim(SimActions):
         return self.camera.capture({o.body: o.label for o in self.objects.values()})
 
     def object_poses(self) -> dict[int, tuple[tuple[float, float, float], tuple[float, float, float, float]]]:
-        return {k: p.getBasePositionAndOrientation(o.body, physicsClientId=self.client) for k, o in self.objects.items()}
+        return {k: p.getBasePositionAndOrientation(o.body, physicsClientId=self.client)
+                for k, o in self.objects.items()}
 
     def outside_workspace(self, margin_m: float = 0.0) -> list[int]:
         """Labels of objects whose centre left the workspace square (or fell below the table)."""

@@ -49,7 +49,8 @@ def catalog() -> tuple[ObjectSpec, ...]:
     masses = rng.uniform(*MASS_RANGE_KG, size=N_RANDOM_URDFS)
     # A few shipped meshes are flat sheets or slivers; they would need scaling up by 3-7x to fit the rule above.
     specs = [ObjectSpec(f"urdf_{i:03d}", "urdf", _split(i), (), float(masses[i]))
-             for i in range(N_RANDOM_URDFS) if URDF_SCALE_RANGE[0] <= urdf_scale(f"urdf_{i:03d}") <= URDF_SCALE_RANGE[1]]
+             for i in range(N_RANDOM_URDFS)
+             if URDF_SCALE_RANGE[0] <= urdf_scale(f"urdf_{i:03d}") <= URDF_SCALE_RANGE[1]]
     for i in range(N_PRIMITIVES["box"]):
         # half extents: one short side that fits between the jaws, the others 1.5-5 cm
         hx, hy = rng.uniform(0.012, 0.03), rng.uniform(0.012, 0.045)
@@ -61,7 +62,8 @@ def catalog() -> tuple[ObjectSpec, ...]:
                                 float(rng.uniform(*MASS_RANGE_KG))))
     for i in range(N_PRIMITIVES["prism"]):
         side, height = rng.uniform(0.03, 0.065), rng.uniform(0.02, 0.05)
-        specs.append(ObjectSpec(f"prism_{i:02d}", "prism", _split(i), (side, height), float(rng.uniform(*MASS_RANGE_KG))))
+        specs.append(ObjectSpec(f"prism_{i:02d}", "prism", _split(i), (side, height),
+                                float(rng.uniform(*MASS_RANGE_KG))))
     return tuple(specs)
 
 

@@ -113,7 +113,8 @@ class GraspCropDataset(Dataset):
         center_r, center_c = int(center_r), int(center_c)
         height = _crop(a.height[o], center_r, center_c, size)
         mine = self._by_obs[o]
-        k, r, c = a.g_index[mine, 0], a.g_index[mine, 1] - (center_r - size // 2), a.g_index[mine, 2] - (center_c - size // 2)
+        top, left = center_r - size // 2, center_c - size // 2
+        k, r, c = a.g_index[mine, 0], a.g_index[mine, 1] - top, a.g_index[mine, 2] - left
         inside = (r >= 0) & (r < size) & (c >= 0) & (c < size)
         k, r, c, y = k[inside], r[inside], c[inside], a.g_label[mine][inside]
         if self.augment:

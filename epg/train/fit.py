@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import csv
-import json
 import math
 import time
 from pathlib import Path
 
 import lightning as L
 import torch
-from torch.utils.data import DataLoader
+from lightning.pytorch.callbacks import TQDMProgressBar
 
 from epg.models.checkpoint import save_checkpoint
 
@@ -30,15 +29,11 @@ class LastGoodCheckpoint(L.Callback):
         self.saved += 1
 
 
-def fit(module, train_ds, val_ds, settings, model_settings, checkpoint: Path, curve_csv: Path,
+def fit(module, data: L.LightningDataModule, settings, model_settings, checkpoint: Path, curve_csv: Path,
         mlflow_run_id: str | None) -> dict:
     """Train; returns {"history": [...], "wall_s": ..., "stopped_on_nan": bool}."""
     torch.set_num_threads(settings.threads)
     L.seed_everything(settings.seed, workers=True, verbose=False)
-    loader_kw = dict(batch_size=settings.batch_size, num_workers=settings.num_workers,
-                     persistent_workers=settings.num_workers > 0)
-    train_dl = DataLoader(train_ds, shuffle=False, **loader_kw)
-    val_dl = DataLoader(val_ds, shuffle=False, **loader_kw)
     logger = False
     if mlflow_run_id:
         from lightning.pytorch.loggers import MLFlowLogger
@@ -47,11 +42,13 @@ def fit(module, train_ds, val_ds, settings, model_settings, checkpoint: Path, cu
 
         logger = MLFlowLogger(experiment_name=EXPERIMENT, tracking_uri=tracking_uri(), run_id=mlflow_run_id)
     saver = LastGoodCheckpoint(checkpoint, model_settings)
+    # the tqdm bar (not rich's) also shows progress when the output goes to a log file
+    bar = TQDMProgressBar(refresh_rate=10)
     trainer = L.Trainer(max_epochs=settings.epochs, accelerator="cpu", devices=1, logger=logger,
-                        callbacks=[saver], enable_checkpointing=False, num_sanity_val_steps=0,
+                        callbacks=[saver, bar], enable_checkpointing=False, num_sanity_val_steps=0,
                         log_every_n_steps=10, enable_model_summary=False, default_root_dir=str(checkpoint.parent))
     t0 = time.time()
-    trainer.fit(module, train_dl, val_dl)
+    trainer.fit(module, datamodule=data)
     wall = time.time() - t0
     if saver.saved == 0:
         raise RuntimeError(f"training produced no finite validation: no checkpoint written to {checkpoint}")
@@ -61,8 +58,3 @@ def fit(module, train_ds, val_ds, settings, model_settings, checkpoint: Path, cu
         w.writeheader()
         w.writerows(module.history)
     return {"history": module.history, "wall_s": wall, "stopped_on_nan": module.nan_stop}
-
-
-def write_json(path: Path, obj) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(obj, indent=1) + "\n")

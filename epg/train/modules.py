@@ -38,7 +38,7 @@ class _StepOne(L.LightningModule):
         self._val_scores, self._val_labels = [], []
 
     def on_validation_epoch_end(self) -> None:
-        if not self._val_scores:
+        if not self._val_scores or self.nan_stop:
             return
         p = np.concatenate(self._val_scores)
         y = np.concatenate(self._val_labels)

@@ -28,7 +28,7 @@ def _collect(tmp_path: Path, name: str, overrides: dict | None = None, wait: boo
     pfile = tmp_path / f"{name}.yaml"
     pfile.write_text(yaml.safe_dump(params))
     cmd = [sys.executable, "-m", "pipeline.collect", "--params", str(pfile), "--out", str(tmp_path / f"{name}.zarr"),
-           "--metrics", str(tmp_path / name / "metrics.json"), "--report", str(tmp_path / name), "--no-mlflow"]
+           "--report", str(tmp_path / name), "--no-mlflow"]
     if not wait:
         return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
