@@ -3,8 +3,11 @@ stages:
     cmd: python -m pipeline.collect --out data/grasps.zarr --report reports/collect
     deps:
       - pipeline/collect.py
+      - pipeline/params.py
+      - epg/settings.py
       - epg/sim
       - epg/data
+      - epg/report
       - epg/action_space.py
       - epg/gripper_geometry.py
     params:
@@ -29,7 +32,10 @@ stages:
     cmd: python -m pipeline.train_grasp --store data/grasps.zarr --out data/models/graspnet.pt --reports reports/train_grasp
     deps:
       - pipeline/train_grasp.py
+      - pipeline/params.py
+      - epg/settings.py
       - data/grasps.zarr
+      - epg/sim
       - epg/models
       - epg/train
       - epg/policy
@@ -54,6 +60,8 @@ stages:
     cmd: python -m pipeline.train_critic --store data/grasps.zarr --out data/models/criticnet.pt --reports reports/train_critic
     deps:
       - pipeline/train_critic.py
+      - pipeline/params.py
+      - epg/settings.py
       - data/grasps.zarr
       - epg/models
       - epg/train

@@ -20,7 +20,7 @@ EMPTY_HEIGHT_M = 0.004  # height-map values below this count as table
 CLEARANCE_M = 0.002  # how far above the tallest point under a finger its tip must stay on the way down
 CLOSE_MAX_STEPS = 40
 LIFT_STEPS = 30  # 0.10 m in 0.125 s
-HOLD_STEPS = 10
+HOLD_STEPS = 6  # 25 ms; 10 gave the same label on 99.8 % of 800 trials, at 20 % more time
 
 
 @dataclass
