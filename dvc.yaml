@@ -4,10 +4,12 @@ stages:
     deps:
       - pipeline/collect.py
       - pipeline/params.py
+      - pipeline/common.py
       - epg/settings.py
       - epg/sim
       - epg/data
-      - epg/report
+      - epg/report/data_report.py
+      - epg/report/draw.py
       - epg/action_space.py
       - epg/gripper_geometry.py
     params:
@@ -33,12 +35,13 @@ stages:
     deps:
       - pipeline/train_grasp.py
       - pipeline/params.py
+      - pipeline/common.py
       - epg/settings.py
       - data/grasps.zarr
       - epg/sim
       - epg/models
       - epg/train
-      - epg/policy
+      - epg/policy/grasping.py
     params:
       - profile
       - profiles
@@ -61,6 +64,7 @@ stages:
     deps:
       - pipeline/train_critic.py
       - pipeline/params.py
+      - pipeline/common.py
       - epg/settings.py
       - data/grasps.zarr
       - epg/models
