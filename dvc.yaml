@@ -42,6 +42,7 @@ stages:
       - epg/models
       - epg/train
       - epg/policy/grasping.py
+      - epg/report/curves.py
     params:
       - profile
       - profiles
@@ -51,6 +52,8 @@ stages:
     outs:
       - data/models/graspnet.pt
       - reports/train_grasp/settings.json:
+          cache: false
+      - reports/train_grasp/curve.png:
           cache: false
     metrics:
       - reports/train_grasp/metrics.json:
@@ -69,6 +72,7 @@ stages:
       - data/grasps.zarr
       - epg/models
       - epg/train
+      - epg/report/curves.py
     params:
       - profile
       - profiles
@@ -79,6 +83,10 @@ stages:
       - reports/train_critic/settings.json:
           cache: false
       - reports/train_critic/calibration.json:
+          cache: false
+      - reports/train_critic/calibration.png:
+          cache: false
+      - reports/train_critic/curve.png:
           cache: false
     metrics:
       - reports/train_critic/metrics.json:

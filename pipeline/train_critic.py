@@ -8,6 +8,7 @@ from pathlib import Path
 
 from epg.models.configuration import ModelSettings
 from epg.models.factory import build_criticnet
+from epg.report.curves import plot_reliability
 from epg.train.datamodule import GraspDataModule
 from epg.train.fit import fit
 from epg.train.modules import CriticNetModule
@@ -35,6 +36,8 @@ def main(argv: list[str] | None = None) -> None:
         metrics.update(train_wall_s=result["wall_s"], epochs_done=len(result["history"]),
                        stopped_on_nan=result["stopped_on_nan"], crop_px=ts.crop_px)
         write_json(reports / "calibration.json", module.calibration_table)
+        plot_reliability(module.calibration_table, reports / "calibration.png",
+                         f"{type(module.net).__name__}: held-out grasps")
         finish("train_critic", run, metrics, reports, settings, artifacts=(args.out,))
 
 

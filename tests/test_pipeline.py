@@ -43,6 +43,7 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
     assert grasp["epochs_done"] == 2 and 0 <= grasp["gsr"] <= 1 and np.isfinite(grasp["val_bce"])
     curve = (tmp_path / "g/curve.csv").read_text().splitlines()
     assert curve[0].startswith("epoch,step,train_loss") and len(curve) == 3
+    assert (tmp_path / "g/curve.png").stat().st_size > 1000 and (tmp_path / "cr/calibration.png").exists()
     critic = json.loads((tmp_path / "cr/metrics.json").read_text())
     assert np.isfinite(critic["val_mse"]) and critic["epochs_done"] == 1
 

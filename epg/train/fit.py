@@ -12,6 +12,7 @@ import torch
 from lightning.pytorch.callbacks import TQDMProgressBar
 
 from epg.models.checkpoint import save_checkpoint
+from epg.report.curves import plot_curves
 
 
 class LastGoodCheckpoint(L.Callback):
@@ -57,4 +58,6 @@ def fit(module, data: L.LightningDataModule, settings, model_settings, checkpoin
         w = csv.DictWriter(f, fieldnames=list(module.history[0]))
         w.writeheader()
         w.writerows(module.history)
+    plot_curves(curve_csv, curve_csv.with_suffix(".png"), f"{type(module.net).__name__} ({checkpoint.name})",
+                module.val_loss_key)
     return {"history": module.history, "wall_s": wall, "stopped_on_nan": module.nan_stop}

@@ -60,6 +60,8 @@ class _StepOne(L.LightningModule):
 class GraspNetModule(_StepOne):
     """BCE between GraspNet's logits and the success labels at the labelled (orientation, pixel) entries."""
 
+    val_loss_key = "val_bce"
+
     def training_step(self, batch, batch_idx):
         height, index, target, valid = batch
         logits = self._gather(self.net(height), index)
@@ -80,6 +82,8 @@ class GraspNetModule(_StepOne):
 
 class CriticNetModule(_StepOne):
     """MSE between CriticNet's score (sigmoid of its output) and the grasp's success label."""
+
+    val_loss_key = "val_mse"
 
     def training_step(self, batch, batch_idx):
         maps, y = batch
