@@ -10,7 +10,7 @@ from epg.models.configuration import ModelSettings
 from epg.models.factory import build_criticnet
 from epg.report.curves import plot_reliability
 from epg.train.datamodule import GraspDataModule
-from epg.train.fit import fit
+from epg.train.fit import fit, seed_everything
 from epg.train.modules import CriticNetModule
 from epg.train.settings import TrainSettings
 from pipeline.common import finish, stage_parser, tracked, write_json
@@ -28,6 +28,7 @@ def main(argv: list[str] | None = None) -> None:
     settings = {"train_critic": asdict(ts), "model": asdict(ms), "augment": augment, "profile": params["profile"]}
     reports = Path(args.reports)
     with tracked("train_critic", settings, not args.no_mlflow) as run:
+        seed_everything(ts.seed)  # before the net is built: its initial weights are seeded too
         module = CriticNetModule(build_criticnet(ms), ts.lr, ts.weight_decay)
         result = fit(module, data, ts, ms, Path(args.out), reports / "curve.csv",
                      run.info.run_id if run else None)

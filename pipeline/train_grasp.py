@@ -12,7 +12,7 @@ from epg.models.factory import build_graspnet
 from epg.sim.config import SimSettings
 from epg.train.closed_loop import closed_loop_grasp_success
 from epg.train.datamodule import GraspDataModule
-from epg.train.fit import fit
+from epg.train.fit import fit, seed_everything
 from epg.train.modules import GraspNetModule
 from epg.train.settings import TrainSettings
 from pipeline.common import finish, stage_parser, tracked
@@ -36,6 +36,7 @@ def main(argv: list[str] | None = None) -> None:
                 "profile": params["profile"]}
     reports = Path(args.reports)
     with tracked("train_grasp", settings, not args.no_mlflow) as run:
+        seed_everything(ts.seed)  # before the net is built: its initial weights are seeded too
         module = GraspNetModule(build_graspnet(ms), ts.lr, ts.weight_decay)
         result = fit(module, data, ts, ms, Path(args.out), reports / "curve.csv",
                      run.info.run_id if run else None)

@@ -15,6 +15,11 @@ from epg.models.checkpoint import save_checkpoint
 from epg.report.curves import plot_curves
 
 
+def seed_everything(seed: int) -> None:
+    """Seed python, numpy and torch (call before building a net, so that its initial weights are reproducible)."""
+    L.seed_everything(seed, workers=True, verbose=False)
+
+
 class LastGoodCheckpoint(L.Callback):
     """After every validation with finite metrics, overwrite ``path`` with the net's weights."""
 
@@ -34,7 +39,7 @@ def fit(module, data: L.LightningDataModule, settings, model_settings, checkpoin
         mlflow_run_id: str | None) -> dict:
     """Train; returns {"history": [...], "wall_s": ..., "stopped_on_nan": bool}."""
     torch.set_num_threads(settings.threads)
-    L.seed_everything(settings.seed, workers=True, verbose=False)
+    seed_everything(settings.seed)
     logger = False
     if mlflow_run_id:
         from lightning.pytorch.loggers import MLFlowLogger
