@@ -18,6 +18,14 @@ from epg.sim.objects import ObjectSpec, objects_of, spawn
 WALL_HEIGHT_M = 0.3
 
 
+@dataclass(frozen=True)
+class StateHandle:
+    """A saved scene; ``epoch`` tells whether bodies were removed (or the scene reset) since it was saved."""
+
+    state_id: int
+    epoch: int
+
+
 @dataclass
 class SceneObject:
     label: int  # id in the label image, 1..N, fixed for the object's life in the scene
@@ -146,14 +154,14 @@ class PushGraspSim(SimActions):
         for o in self.objects.values():
             p.changeDynamics(o.body, -1, activationState=p.ACTIVATION_STATE_SLEEP, physicsClientId=self.client)
 
-    def save_state(self) -> int:
+    def save_state(self) -> StateHandle:
         sid = p.saveState(physicsClientId=self.client)
         self._states.append(sid)
-        return sid * 1000 + self._epoch  # the epoch makes stale handles detectable
+        return StateHandle(sid, self._epoch)
 
-    def restore_state(self, handle: int) -> None:
-        sid, epoch = divmod(handle, 1000)
-        if epoch != self._epoch % 1000 or sid not in self._states:
+    def restore_state(self, handle: StateHandle) -> None:
+        sid = handle.state_id
+        if handle.epoch != self._epoch or sid not in self._states:
             raise RuntimeError("restore_state: this state was saved before objects were removed or the scene was "
                                "reset; PyBullet cannot restore it")
         p.restoreState(stateId=sid, physicsClientId=self.client)
@@ -161,9 +169,9 @@ class PushGraspSim(SimActions):
         # constraint targets, motor settings and activation are not part of a saved state (saved from rest)
         self.sleep_objects()
 
-    def release_state(self, handle: int) -> None:
-        sid, _ = divmod(handle, 1000)
-        if sid in self._states:
+    def release_state(self, handle: StateHandle) -> None:
+        sid = handle.state_id
+        if handle.epoch == self._epoch and sid in self._states:
             p.removeState(sid, physicsClientId=self.client)
             self._states.remove(sid)
 
