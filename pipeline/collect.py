@@ -48,6 +48,7 @@ def main(argv: list[str] | None = None) -> None:
     if writer.resumed and start:
         print(f"[collect] resuming {args.out} at scene {start}/{cs.n_scenes} ({writer.committed['grasps']} labels)")
     t0, labels0 = time.time(), writer.committed["grasps"]
+    wall_before = float(writer.root.attrs.get("collect_wall_s", 0.0))  # earlier (killed) runs of this store
     with tracked("collect", settings, not args.no_mlflow) as run:
         bar = tqdm(total=cs.n_scenes, initial=start, unit="scene", desc="collect", dynamic_ncols=True)
         pending = []
@@ -55,6 +56,7 @@ def main(argv: list[str] | None = None) -> None:
             pending.append(result)
             if len(pending) >= cs.commit_every or scene_id == cs.n_scenes - 1:
                 writer.append(to_batch(pending, cs.rgb))
+                writer.root.attrs["collect_wall_s"] = wall_before + time.time() - t0
                 pending = []
             done = writer.committed["grasps"] + sum(len(r["grasp"]["obs"]) for r in pending) - labels0
             bar.set_postfix(labels=labels0 + done, labels_per_s=f"{done / max(time.time() - t0, 1e-6):.0f}")
@@ -64,10 +66,11 @@ def main(argv: list[str] | None = None) -> None:
         wall = time.time() - t0
         store = GraspStore(args.out)
         rates = write_data_report(store, args.report, settings)
-        new_labels = store.n_grasps - labels0
+        # throughput over every run that wrote this store (a rerun on a complete store adds nothing)
+        total_wall = float(store.root.attrs.get("collect_wall_s", wall_before + wall))
         metrics = {"labels": store.n_grasps, "observations": store.n_obs, "positive_rate": rates["positive_rate"],
-                   "labels_per_s": new_labels / max(wall, 1e-6), "wall_s": wall, "workers": cs.n_workers,
-                   "resumed_at_scene": start}
+                   "labels_per_s": store.n_grasps / max(total_wall, 1e-6), "wall_s": total_wall,
+                   "wall_s_this_run": wall, "workers": cs.n_workers, "resumed_at_scene": start}
         finish("collect", run, metrics, args.report, artifacts=(Path(args.report) / "README.md",))
 
 
