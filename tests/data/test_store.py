@@ -61,7 +61,7 @@ def test_store_round_trip_is_consistent(reference):
     assert (k == index[:, 0]).all() and (r == index[:, 1]).all() and (c == index[:, 2]).all()
     # success means the target itself was lifted
     lab, lifted = s.load("grasp/label"), s.load("grasp/lifted")
-    assert ((lab == 1) == (lifted == target)).all() or (lab <= (lifted == target)).all()
+    assert ((lab == 1) == (lifted == target)).all()
     names = [s.object_names[i] for i in s.load("obs/objects")[0] if i >= 0]
     assert len(names) == s.load("obs/n_objects")[0] and all(n in s.object_names for n in names)
 
