@@ -36,6 +36,11 @@ class SimSettings:
     finger_friction: float = 1.2
     rolling_friction: float = 0.0005
     """Without rolling friction, cylinders and blobs roll out of the workspace."""
+    rest_check_s: float = 1.0
+    """A scene is called settled only if no object then moves more than ``rest_tol_m`` over this long."""
+    rest_tol_m: float = 0.0005
+    """A quarter of the 2 mm the tests allow over a further second with every object awake: a slow creep or the
+    start of a topple moves a few tenths of a millimetre in the first second (measured)."""
     primitive_fraction: float = 0.35
     """Share of primitive shapes (boxes, cylinders, triangular prisms) among a scene's objects; the rest are
     pybullet_data's random_urdfs, scaled to fit the gripper."""
@@ -45,7 +50,8 @@ class SimSettings:
         problems = []
         if self.image_size < 16 or self.image_size % 2:
             problems.append(f"sim.image_size must be an even number >= 16 (got {self.image_size})")
-        for name in ("workspace_m", "push_distance_m", "push_height_m", "lift_height_m", "grip_force_n", "timestep_s"):
+        for name in ("workspace_m", "push_distance_m", "push_height_m", "lift_height_m", "grip_force_n", "timestep_s",
+                     "rest_check_s", "rest_tol_m"):
             if getattr(self, name) <= 0:
                 problems.append(f"sim.{name} must be positive (got {getattr(self, name)})")
         if not 0.0 <= self.primitive_fraction <= 1.0:

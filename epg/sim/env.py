@@ -16,6 +16,9 @@ from epg.sim.gripper import FloatingGripper
 from epg.sim.objects import ObjectSpec, objects_of, spawn
 
 WALL_HEIGHT_M = 0.3
+REST_TRIES = 8  # speed phase + rest check, repeated while the check sees motion
+MAX_REDRAWS = 4  # new drops of a pile that will not come to rest
+REST_END_LIN_M_S, REST_END_ANG_RAD_S = 0.002, 0.05  # speeds at the end of a rest check that still count as rest
 
 
 @dataclass(frozen=True)
@@ -54,6 +57,8 @@ class PushGraspSim(SimActions):
         self.footprints = Footprints.build(self.s.gripper, self.space.pixel_size_m)
         self.objects: dict[int, SceneObject] = {}
         self._states: list[int] = []
+        self.last_settle_ok = True  # whether the last settle() ended with its rest check passed
+        self.redraws = 0  # how often the last reset_scene dropped its pile again
         self._epoch = 0  # bumped whenever bodies are removed: states saved before cannot be restored
         self._reset_world()
 
@@ -95,10 +100,23 @@ class PushGraspSim(SimActions):
         return walls
 
     def reset_scene(self, n_objects: int, seed: int, split: str = "train") -> None:
-        """A dense pile of ``n_objects`` objects of the given split, dropped and settled; same seed, same scene."""
+        """A dense pile of ``n_objects`` objects of the given split, dropped and settled; same seed, same scene.
+
+        A pile that is still creeping after the rest checks of ``settle`` is dropped again from a seed derived
+        from ``seed`` (deterministic; about 1 scene in 30 at 5-25 objects), so that every scene handed out is
+        at rest; ``self.redraws`` counts how often that happened for this scene.
+        """
         if not 1 <= n_objects <= 40:
             raise ValueError(f"n_objects must be in [1, 40], got {n_objects}")
-        rng = np.random.default_rng(seed)
+        for attempt in range(MAX_REDRAWS + 1):
+            self._drop_pile(n_objects, np.random.default_rng(seed if attempt == 0 else [seed, attempt]), split)
+            if self.last_settle_ok:
+                self.redraws = attempt
+                return
+        raise RuntimeError(f"reset_scene(n_objects={n_objects}, seed={seed}): no pile came to rest in "
+                           f"{MAX_REDRAWS + 1} drops (sim.rest_tol_m={self.s.rest_tol_m})")
+
+    def _drop_pile(self, n_objects: int, rng: np.random.Generator, split: str) -> None:
         self._reset_world()
         prims = [s for s in objects_of(split) if s.family != "urdf"]
         urdfs = objects_of(split, "urdf")
@@ -118,10 +136,10 @@ class PushGraspSim(SimActions):
             pos = [self.space.center_xy[0] + rng.uniform(-r, r), self.space.center_xy[1] + rng.uniform(-r, r),
                    0.05 + 0.04 * k]
             self._add(spec, pos, orn, color)
-        self.settle(max_steps=1500)
+        self.settle(max_steps=1500, rest_tries=1)  # inside the walls: the speed test is enough here
         for w in walls:
             p.removeBody(w, physicsClientId=self.client)
-        self.settle(max_steps=240)
+        self.settle(max_steps=240, wake_all=True)
 
     def load_layout(self, placements: list[Placement]) -> None:
         """A hand-made scene (constrained-space cases): objects placed resting on the table, then settled."""
@@ -129,24 +147,71 @@ class PushGraspSim(SimActions):
         for pl in placements:
             z = pl.spec.dims_m[2] + 1e-4 if pl.spec.family == "box" else 0.05
             self._add(pl.spec, [pl.x, pl.y, z], p.getQuaternionFromEuler([0, 0, pl.yaw]), pl.color)
-        self.settle(max_steps=240)
+        self.settle(max_steps=240, wake_all=True)
 
     # -------------------------------------------------------------------------------------------------- physics core
     def step(self, n: int = 1) -> None:
         for _ in range(n):
             p.stepSimulation(physicsClientId=self.client)
 
-    def settle(self, max_steps: int = 480, lin_tol: float = 0.01, ang_tol: float = 0.2, chunk: int = 12) -> int:
-        """Step until every object is at rest (or max_steps); returns the steps taken."""
+    def settle(self, max_steps: int = 480, lin_tol: float = 0.01, ang_tol: float = 0.2, chunk: int = 12,
+               wake_all: bool = False, rest_tries: int | None = None) -> int:
+        """Step until the scene is at rest, then put every object to sleep; returns the steps taken.
+
+        At rest means: every speed is under ``lin_tol`` (m/s) / ``ang_tol`` (rad/s), and then a check window of
+        ``sim.rest_check_s`` in which no object moves more than ``sim.rest_tol_m``. The speed test alone is not
+        enough: an object balanced on an edge can be slow for a moment and then topple, and forcing it to sleep
+        would freeze it mid-fall (measured before this check: 14 of 40 test scenes had an object move more than
+        2 mm, up to 3.3 cm, when woken and stepped 1 s). ``wake_all`` wakes every object for the check (a new
+        pile); otherwise only the objects Bullet keeps awake, those a push or grasp touched and whatever rests on
+        them (Bullet wakes whole contact islands), are simulated, which keeps pushes cheap. ``max_steps`` bounds
+        the speed phase of each try; a scene that fails ``REST_TRIES`` checks is left as it is (and said so by
+        ``self.last_settle_ok``).
+        """
         steps = 0
-        while steps < max_steps:
-            self.step(chunk)
-            steps += chunk
-            if all(np.linalg.norm(v) < lin_tol and np.linalg.norm(w) < ang_tol
-                   for v, w in (p.getBaseVelocity(o.body, physicsClientId=self.client) for o in self.objects.values())):
-                self.sleep_objects()
+        self.last_settle_ok = False
+        check_steps = max(1, int(round(self.s.rest_check_s / self.s.timestep_s)))
+        for _ in range(rest_tries or REST_TRIES):
+            phase = 0
+            while phase < max_steps:
+                self.step(chunk)
+                phase += chunk
+                if self._speeds_below(lin_tol, ang_tol):
+                    break
+            steps += phase
+            if wake_all:
+                self.wake_objects()
+            before = self._positions()
+            moved = 0.0
+            for done in range(0, check_steps, chunk):
+                self.step(min(chunk, check_steps - done))
+                moved = max(moved, self._max_displacement(before))
+                if moved > self.s.rest_tol_m:
+                    break
+            steps += done + min(chunk, check_steps - done)
+            # a slow start of a topple or a roll can stay under the tolerance for the whole window: it must also
+            # have stopped at the end of it
+            if moved <= self.s.rest_tol_m and self._speeds_below(REST_END_LIN_M_S, REST_END_ANG_RAD_S):
+                self.last_settle_ok = True
                 break
+        self.sleep_objects()
         return steps
+
+    def _speeds_below(self, lin_tol: float, ang_tol: float) -> bool:
+        return all(np.linalg.norm(v) < lin_tol and np.linalg.norm(w) < ang_tol
+                   for v, w in (p.getBaseVelocity(o.body, physicsClientId=self.client) for o in self.objects.values()))
+
+    def _positions(self) -> np.ndarray:
+        return np.array([p.getBasePositionAndOrientation(o.body, physicsClientId=self.client)[0]
+                         for o in self.objects.values()]).reshape(-1, 3)
+
+    def _max_displacement(self, before: np.ndarray) -> float:
+        now = self._positions()
+        return float(np.linalg.norm(now - before, axis=1).max()) if len(now) else 0.0
+
+    def wake_objects(self) -> None:
+        for o in self.objects.values():
+            p.changeDynamics(o.body, -1, activationState=p.ACTIVATION_STATE_WAKE_UP, physicsClientId=self.client)
 
     def sleep_objects(self) -> None:
         """Deactivate resting objects: Bullet then skips them until something touches them. This is what makes a

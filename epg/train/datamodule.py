@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
+
+import numpy as np
 
 import lightning as L
 from torch.utils.data import DataLoader
 
 from epg.train.datasets import CriticDataset, GraspCropDataset, StoreArrays
+from epg.train.sampling import EpochSampler
 from epg.train.settings import TrainSettings
 
 CRITIC_VAL_SAMPLES = 2000  # held-out grasps scored after every epoch (a fixed random subset)
@@ -26,22 +30,29 @@ class GraspDataModule(L.LightningDataModule):
         self.arrays = StoreArrays(store, settings.val_fraction, settings.seed)
         s = settings
         if kind == "grasp":
-            steps = s.steps_per_epoch or max(1, len(self.arrays.obs_of("train")) // s.batch_size)
-            self.train_ds = GraspCropDataset(self.arrays, "train", s.crop_px, s.max_labels_per_crop, augment,
-                                             steps * s.batch_size, s.seed)
-            self.val_ds = GraspCropDataset(self.arrays, "val", 0, 8192, False, None, s.seed + 1)
+            self.train_ds = GraspCropDataset(self.arrays, "train", s.crop_px, s.max_labels_per_crop, augment, s.seed)
+            self.val_ds = GraspCropDataset(self.arrays, "val", 0, 8192, False, s.seed + 1)
+            val_items = np.arange(self.val_ds.n_items)  # every held-out observation, whole
         else:
-            steps = s.steps_per_epoch or max(1, len(self.arrays.grasps_of("train")) // s.batch_size)
-            self.train_ds = CriticDataset(self.arrays, "train", s.crop_px, augment, steps * s.batch_size, s.seed)
-            n_val = min(CRITIC_VAL_SAMPLES, len(self.arrays.grasps_of("val")))
-            self.val_ds = CriticDataset(self.arrays, "val", s.crop_px, False, n_val, s.seed + 1)
+            self.train_ds = CriticDataset(self.arrays, "train", s.crop_px, augment, s.seed)
+            self.val_ds = CriticDataset(self.arrays, "val", s.crop_px, False, s.seed + 1)
+            n_val = min(CRITIC_VAL_SAMPLES, self.val_ds.n_items)  # a fixed random subset, without replacement
+            val_items = np.sort(np.random.default_rng(s.seed + 1).choice(self.val_ds.n_items, n_val, replace=False))
+        n = self.train_ds.n_items
+        if n == 0 or len(val_items) == 0:
+            raise ValueError(f"{store}: the {'training' if n == 0 else 'validation'} split has no "
+                             f"{'observations' if kind == 'grasp' and not s.crop_px else 'grasps'}; collect more scenes "
+                             f"or change val_fraction")
+        steps = s.steps_per_epoch or math.ceil(n / s.batch_size)  # 0: one pass, a permutation per epoch
+        self.train_sampler = EpochSampler(n, steps * s.batch_size if s.steps_per_epoch else n, s.seed)
+        self.val_items = val_items.tolist()
 
-    def _loader(self, ds) -> DataLoader:
-        return DataLoader(ds, batch_size=self.s.batch_size, shuffle=False, num_workers=self.s.num_workers,
+    def _loader(self, ds, sampler) -> DataLoader:
+        return DataLoader(ds, batch_size=self.s.batch_size, sampler=sampler, num_workers=self.s.num_workers,
                           persistent_workers=self.s.num_workers > 0)
 
     def train_dataloader(self) -> DataLoader:
-        return self._loader(self.train_ds)
+        return self._loader(self.train_ds, self.train_sampler)
 
     def val_dataloader(self) -> DataLoader:
-        return self._loader(self.val_ds)
+        return self._loader(self.val_ds, self.val_items)

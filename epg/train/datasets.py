@@ -17,6 +17,7 @@ from epg.action_space import ActionSpace
 from epg.data.store import GraspStore
 from epg.models.augmentation import rotation_augment
 from epg.models.criticnet import draw_grasp
+from epg.train.sampling import split_key
 
 
 class StoreArrays:
@@ -78,39 +79,48 @@ def _crop(img: np.ndarray, row: int, col: int, size: int) -> np.ndarray:
 
 
 class GraspCropDataset(Dataset):
-    """Item: a crop of one observation's height map around a random labelled grasp, with every labelled entry of
-    that observation inside the crop (padded to ``max_labels``). Returns height (1, c, c), index (L, 3) as
-    (channel, row, col), target (L,), valid (L,)."""
+    """GraspNet samples. Item: a height map crop (1, c, c) with every labelled entry of its observation inside the
+    crop (padded to ``max_labels``): index (L, 3) as (channel, row, col), target (L,), valid (L,).
 
-    def __init__(self, arrays: StoreArrays, split: str, crop_px: int, max_labels: int, augment: bool,
-                 length: int | None, seed: int):
-        """``length=None``: item i is the whole i-th observation of the split (for validation), else ``length``
-        random crops."""
+    With ``crop_px > 0`` the items are the split's labelled grasps and the crop is centred on the item's grasp;
+    with ``crop_px = 0`` the items are the split's observations, whole. Keys come from an ``EpochSampler`` (or
+    are plain item ids): random draws are seeded by (seed, epoch, item), so every epoch draws afresh and the
+    result does not depend on the number of loader workers.
+    """
+
+    def __init__(self, arrays: StoreArrays, split: str, crop_px: int, max_labels: int, augment: bool, seed: int):
         self.a, self.split, self.crop, self.max_labels = arrays, split, crop_px, max_labels
-        self.augment, self.length, self.seed = augment, length, seed
-        self._grasps = None
-        if length is None and crop_px:
-            raise ValueError("enumerating observations needs crop_px = 0 (whole images)")
+        self.augment, self.seed = augment, seed
+        self._by_obs = None
+
+    @property
+    def n_items(self) -> int:
+        return len(self.a.grasps_of(self.split) if self.crop else self.a.obs_of(self.split))
 
     def __len__(self) -> int:
-        return self.length if self.length is not None else len(self.a.obs_of(self.split))
+        return self.n_items
 
-    def __getitem__(self, i: int):
-        a = self.a.load()
-        if self._grasps is None:
-            self._grasps = self.a.grasps_of(self.split)
+    def _index(self):
+        if self._by_obs is None:
+            a = self.a.load()
+            self._grasps, self._obs = self.a.grasps_of(self.split), self.a.obs_of(self.split)
             order = np.argsort(a.g_obs, kind="stable")
             self._by_obs = np.split(order, np.searchsorted(a.g_obs[order], np.arange(1, len(a.height))))
-        rng = np.random.default_rng([self.seed, i, torch.initial_seed() % 2**31])
-        if self.length is None:
-            o = self.a.obs_of(self.split)[i]
-            g = self._by_obs[o][0] if len(self._by_obs[o]) else None
+        return self._grasps, self._obs
+
+    def __getitem__(self, key: int):
+        a = self.a.load()
+        grasps, observations = self._index()
+        epoch, item = split_key(key, self.n_items)
+        rng = np.random.default_rng([self.seed, epoch, item])
+        if self.crop:
+            g = grasps[item]
+            o = int(a.g_obs[g])
+            size, center_r, center_c = self.crop, int(a.g_index[g, 1]), int(a.g_index[g, 2])
         else:
-            g = self._grasps[rng.integers(len(self._grasps))]
-            o = a.g_obs[g]
-        size = self.crop or a.image_size
-        center_r, center_c = (a.g_index[g, 1], a.g_index[g, 2]) if self.crop else (size // 2, size // 2)
-        center_r, center_c = int(center_r), int(center_c)
+            o = int(observations[item])
+            size = a.image_size
+            center_r = center_c = size // 2
         height = _crop(a.height[o], center_r, center_c, size)
         mine = self._by_obs[o]
         top, left = center_r - size // 2, center_c - size // 2
@@ -154,26 +164,31 @@ def critic_inputs(height: np.ndarray, label: np.ndarray, target: int, pose, spac
 
 
 class CriticDataset(Dataset):
-    """Item: CriticNet inputs (4, c, c) for one labelled grasp and its label (float)."""
+    """CriticNet samples. Item: one of the split's labelled grasps; returns its inputs (4, c, c) and its label.
+    Keys as for ``GraspCropDataset`` (augmentation seeded by (seed, epoch, item))."""
 
-    def __init__(self, arrays: StoreArrays, split: str, crop_px: int, augment: bool, length: int | None, seed: int):
+    def __init__(self, arrays: StoreArrays, split: str, crop_px: int, augment: bool, seed: int):
         self.a, self.split, self.crop, self.augment, self.seed = arrays, split, crop_px, augment, seed
         self._grasps = None
-        self._length = length
 
     def _ids(self) -> np.ndarray:
         if self._grasps is None:
             self._grasps = self.a.grasps_of(self.split)
         return self._grasps
 
-    def __len__(self) -> int:
-        return self._length or len(self._ids())
+    @property
+    def n_items(self) -> int:
+        return len(self._ids())
 
-    def __getitem__(self, i: int):
+    def __len__(self) -> int:
+        return self.n_items
+
+    def __getitem__(self, key: int):
         a = self.a.load()
         ids = self._ids()
-        rng = np.random.default_rng([self.seed, i, torch.initial_seed() % 2**31])
-        g = ids[rng.integers(len(ids))] if self._length else ids[i]
+        epoch, item = split_key(key, len(ids))
+        rng = np.random.default_rng([self.seed, epoch, item])
+        g = ids[item]
         o = a.g_obs[g]
         maps = critic_inputs(a.height[o], a.label[o], int(a.g_target[g]), a.g_pose[g], a.space, self.crop)
         if self.augment:

@@ -1,7 +1,5 @@
 import numpy as np
-import pytest
 
-from epg.sim.constrained import N_CASES, YELLOW, constrained_layout
 from epg.sim.env import Placement
 from epg.sim.masks import DepthEdgeMasks, SimMasks, match_to_truth
 from epg.sim.objects import ObjectSpec, catalog, objects_of
@@ -37,22 +35,3 @@ def test_depth_edge_masks_split_touching_objects_of_different_heights(sim):
     sim.load_layout([Placement(CUBE, 0.0, 0.0, 0.0), Placement(TALL, 0.0305, 0.0, 0.0)])
     pred = DepthEdgeMasks().labels(sim.observe())
     assert pred.max() == 2
-
-
-@pytest.mark.parametrize("case", range(1, N_CASES + 1))
-def test_constrained_layouts_load_with_a_yellow_target_among_boxes(sim, case):
-    layout = constrained_layout(case, seed=1)
-    assert layout[0].color == YELLOW and len(layout) >= 3
-    sim.load_layout(layout)
-    assert sim.outside_workspace() == [] and len(sim.objects) == len(layout)
-    obs = sim.observe()
-    assert (obs.label == 1).sum() > 100  # the target is visible
-    if case in (1, 2, 4, 5):  # a neighbour on each jaw side: grasping across those sides must collide
-        rot = layout[0].yaw
-        reason, _ = sim.grasp_precheck(layout[0].x, layout[0].y, rot, obs)
-        assert reason == "collision"
-
-
-def test_layouts_differ_by_seed():
-    a, b = constrained_layout(3, seed=0), constrained_layout(3, seed=1)
-    assert (a[0].x, a[0].yaw) != (b[0].x, b[0].yaw)

@@ -143,3 +143,44 @@ def test_scene_objects_settle_inside_the_workspace(sim):
         sim.reset_scene(15, seed=seed)
         assert sim.outside_workspace() == []
         assert len(sim.objects) == 15
+
+
+def _moved_when_woken_mm(sim, seconds: float = 1.0) -> float:
+    """Largest displacement of any object when every object is woken and the world stepped ``seconds``."""
+    before = {k: np.array(pos) for k, (pos, _) in sim.object_poses().items()}
+    sim.wake_objects()
+    sim.step(int(round(seconds / sim.s.timestep_s)))
+    after = sim.object_poses()
+    return 1000 * max(np.linalg.norm(np.array(after[k][0]) - before[k]) for k in before)
+
+
+@pytest.mark.parametrize("n_objects", [5, 10, 15, 20, 25])
+def test_reset_scenes_are_really_at_rest(sim, n_objects):
+    """Called settled only if nothing moves more than 2 mm when everything is woken and stepped 1 s (test split,
+    the counts evaluation uses)."""
+    moved = []
+    for seed in range(5):
+        sim.reset_scene(n_objects, seed=seed, split="test")
+        moved.append(_moved_when_woken_mm(sim))
+    assert max(moved) <= 2.0, moved
+
+
+def test_scene_after_a_push_is_at_rest(sim):
+    rng = np.random.default_rng(0)
+    moved = []
+    for seed in range(3):
+        sim.reset_scene(15, seed=seed, split="test")
+        obs = sim.observe()
+        for k in list(sim.objects)[:3]:
+            state = sim.save_state()
+            ys, xs = np.nonzero(obs.label == k)
+            if not len(ys):
+                continue
+            cx, cy = sim.space.pixel_to_xy(ys.mean(), xs.mean())
+            th = rng.uniform(0, 2 * np.pi)
+            r = sim.push(float(cx - 0.06 * np.cos(th)), float(cy - 0.06 * np.sin(th)), th, obs=obs)
+            if not r.blocked:
+                moved.append(_moved_when_woken_mm(sim))
+            sim.restore_state(state)
+            sim.release_state(state)
+    assert moved and max(moved) <= 2.0, moved

@@ -1,0 +1,50 @@
+"""Which training items each epoch sees: fresh, without replacement, and the same whatever the loader workers.
+
+An epoch of ``length`` items takes the next ``length`` positions of an endless stream made of one seeded random
+permutation of all ``n_items`` after another (permutation p is seeded by (seed, p)). So consecutive epochs see
+different items, no item comes back before every other item has been seen once, and ``length = n_items`` is a
+plain permutation per epoch (the paper's "N epochs over the data"). The sampler runs in the main process and
+yields keys ``epoch * n_items + item``; the dataset splits a key back into (epoch, item) and seeds its random
+draws (augmentation angle, label subset) from (seed, epoch, item), never from the worker's torch seed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+from torch.utils.data import Sampler
+
+
+class EpochSampler(Sampler[int]):
+    def __init__(self, n_items: int, length: int, seed: int):
+        if n_items < 1 or length < 1:
+            raise ValueError(f"EpochSampler needs n_items >= 1 and length >= 1 (got {n_items}, {length})")
+        self.n_items, self.length, self.seed = n_items, length, seed
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        """Lightning calls this before every training epoch; iterating without it advances the epoch itself."""
+        self.epoch = epoch
+
+    def items_of(self, epoch: int) -> np.ndarray:
+        """The item ids of one epoch, in order."""
+        start = epoch * self.length
+        first, last = start // self.n_items, (start + self.length - 1) // self.n_items
+        stream = np.concatenate([np.random.default_rng([self.seed, p]).permutation(self.n_items)
+                                 for p in range(first, last + 1)])
+        offset = start - first * self.n_items
+        return stream[offset:offset + self.length]
+
+    def __iter__(self) -> Iterator[int]:
+        epoch = self.epoch
+        self.epoch += 1
+        return iter((epoch * self.n_items + self.items_of(epoch)).tolist())
+
+    def __len__(self) -> int:
+        return self.length
+
+
+def split_key(key: int, n_items: int) -> tuple[int, int]:
+    """(epoch, item) of a sampler key; a plain index (< n_items) is epoch 0."""
+    return divmod(int(key), n_items)
