@@ -12,9 +12,8 @@ stages:
       - epg/report/draw.py
       - epg/action_space.py
       - epg/gripper_geometry.py
+      - epg/tracking.py
     params:
-      - profile
-      - profiles
       - sim
       - collect
     outs:
@@ -41,11 +40,12 @@ stages:
       - epg/sim
       - epg/models
       - epg/train
+      - epg/devices.py
+      - epg/tracking.py
+      - epg/evaluation/closed_loop.py
       - epg/policy/grasping.py
       - epg/report/curves.py
     params:
-      - profile
-      - profiles
       - sim
       - model
       - train_grasp
@@ -72,10 +72,11 @@ stages:
       - data/grasps.zarr
       - epg/models
       - epg/train
+      - epg/devices.py
+      - epg/tracking.py
       - epg/report/curves.py
     params:
-      - profile
-      - profiles
+      - sim.image_size
       - model
       - train_critic
     outs:

@@ -41,7 +41,7 @@ def _git_revision() -> str:
 
 
 @contextlib.contextmanager
-def mlflow_run(stage: str, params: dict | None = None):
+def mlflow_run(stage: str, params: dict | None = None, tags: dict | None = None):
     """An MLflow run for one pipeline stage, tagged so that it lines up with `dvc exp show`."""
     import logging
 
@@ -51,7 +51,7 @@ def mlflow_run(stage: str, params: dict | None = None):
     mlflow.set_tracking_uri(tracking_uri())
     mlflow.set_experiment(EXPERIMENT)
     tags = {"dvc_stage": stage, "git_revision": _git_revision(),
-            "dvc_exp_name": os.environ.get("DVC_EXP_NAME", "workspace")}
+            "dvc_exp_name": os.environ.get("DVC_EXP_NAME", "workspace"), **(tags or {})}
     with mlflow.start_run(run_name=f"{stage}:{tags['dvc_exp_name']}", tags=tags) as run:
         if params:
             mlflow.log_params(_flatten(params))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -32,6 +33,19 @@ def code_fingerprint() -> str:
     return h.hexdigest()[:16]
 
 
+def earlier_wall_s(path: Path, fingerprint: str) -> float:
+    """Collection wall time spent on the store of this fingerprint by earlier (killed or finished) runs."""
+    try:
+        t = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return 0.0
+    return float(t.get("wall_s", 0.0)) if t.get("fingerprint") == fingerprint else 0.0
+
+
+def write_timing(path: Path, fingerprint: str, wall_s: float) -> None:
+    path.write_text(json.dumps({"fingerprint": fingerprint, "wall_s": wall_s}) + "\n")
+
+
 def main(argv: list[str] | None = None) -> None:
     args = stage_parser(__doc__, out="data/grasps.zarr", report="reports/collect").parse_args(argv)
 
@@ -48,7 +62,9 @@ def main(argv: list[str] | None = None) -> None:
     if writer.resumed and start:
         print(f"[collect] resuming {args.out} at scene {start}/{cs.n_scenes} ({writer.committed['grasps']} labels)")
     t0, labels0 = time.time(), writer.committed["grasps"]
-    wall_before = float(writer.root.attrs.get("collect_wall_s", 0.0))  # earlier (killed) runs of this store
+    # Run timing lives beside the store, not in it: the store's bytes (and DVC hash) depend only on the settings.
+    timing = Path(str(args.out).rstrip("/") + ".timing.json")
+    wall_before = earlier_wall_s(timing, writer.root.attrs["fingerprint"]) if writer.resumed else 0.0
     with tracked("collect", settings, not args.no_mlflow) as run:
         bar = tqdm(total=cs.n_scenes, initial=start, unit="scene", desc="collect", dynamic_ncols=True)
         pending = []
@@ -56,7 +72,7 @@ def main(argv: list[str] | None = None) -> None:
             pending.append(result)
             if len(pending) >= cs.commit_every or scene_id == cs.n_scenes - 1:
                 writer.append(to_batch(pending, cs.rgb))
-                writer.root.attrs["collect_wall_s"] = wall_before + time.time() - t0
+                write_timing(timing, writer.root.attrs["fingerprint"], wall_before + time.time() - t0)
                 pending = []
             done = writer.committed["grasps"] + sum(len(r["grasp"]["obs"]) for r in pending) - labels0
             bar.set_postfix(labels=labels0 + done, labels_per_s=f"{done / max(time.time() - t0, 1e-6):.0f}")
@@ -67,7 +83,7 @@ def main(argv: list[str] | None = None) -> None:
         store = GraspStore(args.out)
         rates = write_data_report(store, args.report, settings)
         # throughput over every run that wrote this store (a rerun on a complete store adds nothing)
-        total_wall = float(store.root.attrs.get("collect_wall_s", wall_before + wall))
+        total_wall = earlier_wall_s(timing, store.root.attrs["fingerprint"]) or wall_before + wall
         metrics = {"labels": store.n_grasps, "observations": store.n_obs, "positive_rate": rates["positive_rate"],
                    "labels_per_s": store.n_grasps / max(total_wall, 1e-6), "wall_s": total_wall,
                    "wall_s_this_run": wall, "workers": cs.n_workers, "resumed_at_scene": start}

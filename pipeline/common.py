@@ -1,10 +1,12 @@
-"""What every stage script shares: its command line, its MLflow run, and writing its metrics."""
+"""What every stage script shares: its command line, its MLflow run, writing its metrics, and the training block
+of the step-1 stages."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 
@@ -18,13 +20,13 @@ def stage_parser(doc: str, **paths: str) -> argparse.ArgumentParser:
     return ap
 
 
-def tracked(stage: str, settings: dict, enabled: bool):
+def tracked(stage: str, settings: dict, enabled: bool, tags: dict | None = None):
     """An MLflow run for the stage, or a context that yields None."""
     if not enabled:
         return contextlib.nullcontext(None)
     from epg.tracking import mlflow_run
 
-    return mlflow_run(stage, settings)
+    return mlflow_run(stage, settings, tags)
 
 
 def write_json(path: str | Path, obj) -> None:
@@ -47,3 +49,37 @@ def finish(stage: str, run, metrics: dict, reports: str | Path, settings: dict |
             mlflow.log_artifact(str(a))
     print(f"[{stage}] " + ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}"
                                     for k, v in metrics.items()))
+
+
+@dataclass
+class Trained:
+    """What a training block hands back: the LightningModule, the MLflow run (or None) and the metrics so far,
+    which the stage may extend before they are written."""
+
+    module: object
+    run: object
+    metrics: dict
+
+
+@contextlib.contextmanager
+def training_run(stage: str, args, params: dict, settings: dict, train_settings, model_settings, make_module,
+                 data, metric_keys: tuple[str, ...]):
+    """Seed, build the net (``make_module()``), fit, and on leaving write metrics/settings and log the checkpoint.
+
+    Usage: ``with training_run(...) as t: t.metrics.update(...)``.
+    """
+    from epg.train.fit import fit, seed_everything
+
+    reports = Path(args.reports)
+    with tracked(stage, settings, not args.no_mlflow, {"profile": str(params.get("profile", "default"))}) as run:
+        seed_everything(train_settings.seed)  # before the net is built: its initial weights are seeded too
+        module = make_module()
+        result = fit(module, data, train_settings, model_settings, Path(args.out), reports / "curve.csv",
+                     run.info.run_id if run else None)
+        last = result["history"][-1]
+        metrics = {k: last[k] for k in metric_keys}
+        metrics.update(train_wall_s=result["wall_s"], epochs_done=len(result["history"]),
+                       stopped_on_nan=result["stopped_on_nan"])
+        trained = Trained(module, run, metrics)
+        yield trained
+        finish(stage, run, trained.metrics, reports, settings, artifacts=(args.out,))

@@ -1,13 +1,13 @@
-"""Reading params.yaml: the active profile's overrides applied onto the base sections.
+"""Reading params.yaml: every stage's settings, as composed from pipeline/conf (see pipeline/compose.py).
 
-params.yaml holds the default settings, a ``profiles:`` mapping (``smoke``, ``paper``) of overrides, and
-``profile:`` naming the one in force (``default`` applies none). ``dvc exp run -S profile=smoke`` switches; a
-key set with ``-S`` on a base section is overridden by the active profile only if that profile sets the same key.
+params.yaml holds concrete values only: the size (``profile``) was applied when it was composed, by
+`dvc exp run -S profile=...` or `python -m pipeline.compose profile=...`, and any explicit `-S` override after it.
+Each stage reads only its own sections, which are the params its dvc.yaml entry lists.
 """
 
 from __future__ import annotations
 
-import copy
+import dataclasses
 import os
 from pathlib import Path
 from typing import Any, TypeVar
@@ -19,27 +19,32 @@ from epg.settings import from_mapping
 T = TypeVar("T")
 
 
-def _merge(base: dict, over: dict) -> dict:
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else copy.deepcopy(v)
-    return out
-
-
 def load_params(path: str | os.PathLike = "params.yaml") -> dict[str, Any]:
     path = Path(path)
     if not path.exists():
-        raise FileNotFoundError(f"{path}: no params file here (run the stage from the repository root)")
+        raise FileNotFoundError(f"{path}: no params file here (run the stage from the repository root, or write "
+                                f"one with `python -m pipeline.compose`)")
     raw = yaml.safe_load(path.read_text()) or {}
-    profile = raw.get("profile", "default")
-    profiles = raw.get("profiles", {}) or {}
-    if profile != "default" and profile not in profiles:
-        raise ValueError(f"{path}: profile {profile!r} is not one of default, {', '.join(profiles)}")
-    merged = _merge({k: v for k, v in raw.items() if k not in ("profile", "profiles")}, profiles.get(profile, {}))
-    merged["profile"] = profile
-    return merged
+    if not isinstance(raw, dict):
+        raise ValueError(f"{path}: expected a mapping of sections, got {type(raw).__name__}")
+    if "profiles" in raw:
+        raise ValueError(f"{path}: has a 'profiles' section: sizes now live in pipeline/conf/profile/; rewrite "
+                         f"params.yaml with `python -m pipeline.compose [profile=smoke|paper]`")
+    raw["_path"] = str(path)
+    return raw
 
 
 def section(params: dict[str, Any], name: str, cls: type[T]) -> T:
-    """The typed, validated settings of one section (errors name params.yaml and the key)."""
-    return from_mapping(cls, params.get(name, {}), f"params.yaml ({params.get('profile', 'default')} profile): {name}")
+    """The typed, validated settings of one section (errors name the file, the profile and the key)."""
+    where = f"{params.get('_path', 'params.yaml')} ({params.get('profile', 'default')} profile): {name}"
+    return from_mapping(cls, params.get(name, {}), where)
+
+
+def model_settings(params: dict[str, Any], sim_image_size: int):
+    """The ``model`` section, with the nets' image size taken from ``sim.image_size`` (one source of truth)."""
+    from epg.models.configuration import ModelSettings
+
+    if "image_size" in (params.get("model") or {}):
+        raise ValueError(f"{params.get('_path', 'params.yaml')}: model.image_size is not a setting: the nets take "
+                         f"sim.image_size ({sim_image_size}); remove model.image_size")
+    return dataclasses.replace(section(params, "model", ModelSettings), image_size=sim_image_size)

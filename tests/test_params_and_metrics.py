@@ -1,9 +1,8 @@
 import numpy as np
 import pytest
-import yaml
 
 from epg.train.metrics import calibration, roc_auc
-from pipeline.params import load_params, section
+from pipeline.params import section
 
 
 def test_roc_auc_matches_the_pairwise_definition():
@@ -23,39 +22,6 @@ def test_calibration_of_a_calibrated_and_an_overconfident_predictor():
     assert ece < 0.02 and len(table) == 10
     ece_bad, _ = calibration(np.where(p > 0.5, 1.0, 0.0), y)
     assert ece_bad > 0.2
-
-
-def test_profiles_override_only_their_keys(tmp_path):
-    f = tmp_path / "params.yaml"
-    f.write_text(yaml.safe_dump({"profile": "smoke", "collect": {"n_scenes": 100, "seed": 5},
-                                 "profiles": {"smoke": {"collect": {"n_scenes": 2}}}}))
-    p = load_params(f)
-    assert p["collect"] == {"n_scenes": 2, "seed": 5} and p["profile"] == "smoke"
-    f.write_text(yaml.safe_dump({"profile": "huge", "profiles": {"smoke": {}}}))
-    with pytest.raises(ValueError, match="profile 'huge' is not one of default, smoke"):
-        load_params(f)
-
-
-def test_repository_params_build_every_section_in_every_profile(tmp_path):
-    from pathlib import Path
-
-    from epg.data.collect import CollectSettings
-    from epg.models.configuration import ModelSettings
-    from epg.sim.config import SimSettings
-    from epg.train.settings import TrainSettings
-
-    raw = yaml.safe_load((Path(__file__).resolve().parents[1] / "params.yaml").read_text())
-    for profile in ["default", *raw["profiles"]]:
-        f = tmp_path / f"{profile}.yaml"
-        f.write_text(yaml.safe_dump({**raw, "profile": profile}))
-        p = load_params(f)
-        sim = section(p, "sim", SimSettings)
-        model = section(p, "model", ModelSettings)
-        assert sim.image_size == model.image_size, profile
-        section(p, "collect", CollectSettings)
-        for name in ("train_grasp", "train_critic"):
-            t = section(p, name, TrainSettings)
-            assert t.crop_px % model.spatial_divisor == 0, (profile, name)
 
 
 def test_section_errors_name_the_file_profile_and_key(tmp_path):

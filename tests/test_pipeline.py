@@ -16,7 +16,7 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
         "profile": "default",
         "sim": {"image_size": 32},
         "collect": {"n_scenes": 3, "min_objects": 2, "max_objects": 3, "grasps_per_mask": 6, "workers": 1},
-        "model": {"image_size": 32},
+        "model": {"equivariant": True},
         "train_grasp": {"epochs": 2, "steps_per_epoch": 2, "batch_size": 2, "crop_px": 16,
                         "closed_loop_counts": [2], "closed_loop_scenes": 1, "val_fraction": 0.34},
         "train_critic": {"epochs": 1, "steps_per_epoch": 2, "batch_size": 4, "crop_px": 16, "val_fraction": 0.34},

@@ -8,7 +8,8 @@ import numpy as np
 import torch
 
 from epg.action_space import ActionSpace
-from epg.train.datasets import critic_inputs
+from epg.devices import device_of
+from epg.models.inputs import critic_inputs
 
 
 @dataclass
@@ -23,8 +24,8 @@ class GraspChoice:
 @torch.no_grad()
 def grasp_map(graspnet: torch.nn.Module, height: np.ndarray) -> np.ndarray:
     """GraspNet's success probabilities (n_grasp, H, W) for one height map (H, W) in metres."""
-    x = torch.from_numpy(np.ascontiguousarray(height, dtype=np.float32))[None, None]
-    return torch.sigmoid(graspnet(x))[0].numpy()
+    x = torch.from_numpy(np.ascontiguousarray(height, dtype=np.float32))[None, None].to(device_of(graspnet))
+    return torch.sigmoid(graspnet(x))[0].cpu().numpy()
 
 
 def best_grasp_in_mask(q: np.ndarray, mask: np.ndarray, space: ActionSpace) -> GraspChoice | None:
@@ -43,4 +44,4 @@ def critic_score(criticnet: torch.nn.Module, height: np.ndarray, label: np.ndarr
                  choice: GraspChoice, space: ActionSpace, crop_px: int) -> float:
     """CriticNet's score in [0, 1] of one grasp on the target (label id ``target`` of the label image)."""
     maps = critic_inputs(height, label, target, (choice.x, choice.y, choice.theta), space, crop_px)
-    return float(torch.sigmoid(criticnet(torch.from_numpy(maps)[None]))[0])
+    return float(torch.sigmoid(criticnet(torch.from_numpy(maps)[None].to(device_of(criticnet))))[0])

@@ -5,9 +5,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import numpy as np
-
 import lightning as L
+import numpy as np
 from torch.utils.data import DataLoader
 
 from epg.train.datasets import CriticDataset, GraspCropDataset, StoreArrays
@@ -40,9 +39,9 @@ class GraspDataModule(L.LightningDataModule):
             val_items = np.sort(np.random.default_rng(s.seed + 1).choice(self.val_ds.n_items, n_val, replace=False))
         n = self.train_ds.n_items
         if n == 0 or len(val_items) == 0:
-            raise ValueError(f"{store}: the {'training' if n == 0 else 'validation'} split has no "
-                             f"{'observations' if kind == 'grasp' and not s.crop_px else 'grasps'}; collect more scenes "
-                             f"or change val_fraction")
+            what = "observations" if kind == "grasp" and not s.crop_px else "grasps"
+            raise ValueError(f"{store}: the {'training' if n == 0 else 'validation'} split has no {what}; "
+                             f"collect more scenes or change val_fraction")
         steps = s.steps_per_epoch or math.ceil(n / s.batch_size)  # 0: one pass, a permutation per epoch
         self.train_sampler = EpochSampler(n, steps * s.batch_size if s.steps_per_epoch else n, s.seed)
         self.val_items = val_items.tolist()

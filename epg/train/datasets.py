@@ -16,7 +16,7 @@ from torch.utils.data import Dataset
 from epg.action_space import ActionSpace
 from epg.data.store import GraspStore
 from epg.models.augmentation import rotation_augment
-from epg.models.criticnet import draw_grasp
+from epg.models.inputs import critic_inputs, crop_window
 from epg.train.sampling import split_key
 
 
@@ -67,17 +67,6 @@ class StoreArrays:
         return np.nonzero(val if split == "val" else ~val)[0]
 
 
-def _crop(img: np.ndarray, row: int, col: int, size: int) -> np.ndarray:
-    """``size x size`` window of (..., H, W) centred on (row, col), zero-padded (zero = empty table) at edges."""
-    h, w = img.shape[-2:]
-    r0, c0 = row - size // 2, col - size // 2
-    out = np.zeros(img.shape[:-2] + (size, size), dtype=img.dtype)
-    rs, re = max(r0, 0), min(r0 + size, h)
-    cs, ce = max(c0, 0), min(c0 + size, w)
-    out[..., rs - r0:re - r0, cs - c0:ce - c0] = img[..., rs:re, cs:ce]
-    return out
-
-
 class GraspCropDataset(Dataset):
     """GraspNet samples. Item: a height map crop (1, c, c) with every labelled entry of its observation inside the
     crop (padded to ``max_labels``): index (L, 3) as (channel, row, col), target (L,), valid (L,).
@@ -121,7 +110,7 @@ class GraspCropDataset(Dataset):
             o = int(observations[item])
             size = a.image_size
             center_r = center_c = size // 2
-        height = _crop(a.height[o], center_r, center_c, size)
+        height = crop_window(a.height[o], center_r, center_c, size)
         mine = self._by_obs[o]
         top, left = center_r - size // 2, center_c - size // 2
         k, r, c = a.g_index[mine, 0], a.g_index[mine, 1] - top, a.g_index[mine, 2] - left
@@ -145,22 +134,6 @@ class GraspCropDataset(Dataset):
         target[:n], valid[:n] = y, True
         return torch.from_numpy(height[None].astype(np.float32)), torch.from_numpy(index), torch.from_numpy(target), \
             torch.from_numpy(valid)
-
-
-def critic_inputs(height: np.ndarray, label: np.ndarray, target: int, pose, space: ActionSpace,
-                  crop_px: int) -> np.ndarray:
-    """CriticNet's 4 maps (height, target mask, all-object mask, drawn grasp), cropped around the grasp centre.
-
-    Departure from the paper (which feeds whole images): a ``crop_px`` window centred on the grasp, 0 = whole
-    image. The critic is invariant to rotations about the grasp centre either way.
-    """
-    x, y, theta = pose
-    maps = np.stack([height, (label == target).astype(np.float32), (label > 0).astype(np.float32),
-                     draw_grasp(space, x, y, theta)]).astype(np.float32)
-    if not crop_px:
-        return maps
-    row, col = space.xy_to_pixel(x, y)
-    return _crop(maps, int(row), int(col), crop_px)
 
 
 class CriticDataset(Dataset):

@@ -1,4 +1,5 @@
-"""Shared training loop of the step-1 stages: Lightning Trainer on CPU, MLflow logging, last-good checkpoints."""
+"""Shared training loop of the step-1 stages: Lightning Trainer (CPU or GPU, ``accelerator``), MLflow logging,
+last-good checkpoints."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import lightning as L
 import torch
 from lightning.pytorch.callbacks import TQDMProgressBar
 
+from epg.devices import resolve_device
 from epg.models.checkpoint import save_checkpoint
 from epg.report.curves import plot_curves
 
@@ -50,7 +52,9 @@ def fit(module, data: L.LightningDataModule, settings, model_settings, checkpoin
     saver = LastGoodCheckpoint(checkpoint, model_settings)
     # the tqdm bar (not rich's) also shows progress when the output goes to a log file
     bar = TQDMProgressBar(refresh_rate=10)
-    trainer = L.Trainer(max_epochs=settings.epochs, accelerator="cpu", devices=1, logger=logger,
+    device = resolve_device(settings.accelerator)
+    trainer = L.Trainer(max_epochs=settings.epochs, accelerator="gpu" if device.type == "cuda" else "cpu", devices=1,
+                        logger=logger,
                         callbacks=[saver, bar], enable_checkpointing=False, num_sanity_val_steps=0,
                         log_every_n_steps=10, enable_model_summary=False, default_root_dir=str(checkpoint.parent))
     t0 = time.time()

@@ -33,6 +33,8 @@ class TrainSettings:
     """DataLoader worker processes (each opens the store itself); the nets dominate the cost on CPU."""
     threads: int = 2
     """torch CPU threads."""
+    accelerator: str = "auto"
+    """Where to train: "auto" (a CUDA GPU where there is one, else the CPU), "cpu" or "gpu"."""
 
     def validate(self) -> TrainSettings:
         for name in ("epochs", "batch_size", "max_labels_per_crop", "threads"):
@@ -42,6 +44,10 @@ class TrainSettings:
             raise ValueError("steps_per_epoch, crop_px, num_workers and closed_loop_scenes must be >= 0")
         if not 0.0 < self.val_fraction < 1.0:
             raise ValueError(f"val_fraction must be in (0, 1) (got {self.val_fraction})")
+        from epg.devices import ACCELERATORS
+
+        if self.accelerator not in ACCELERATORS:
+            raise ValueError(f"accelerator must be one of {ACCELERATORS} (got {self.accelerator!r})")
         if self.lr <= 0:
             raise ValueError(f"lr must be positive (got {self.lr})")
         return self

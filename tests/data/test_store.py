@@ -73,6 +73,22 @@ def test_same_settings_give_identical_arrays_whatever_the_workers(reference, tmp
         assert np.array_equal(a[name][:], b[name][:]), name
 
 
+def _tree_md5(path: Path) -> dict:
+    """{relative path: md5 of the bytes} of every file: equal maps mean an equal DVC directory hash (DVC hashes
+    a directory from exactly these pairs)."""
+    import hashlib
+
+    return {p.relative_to(path).as_posix(): hashlib.md5(p.read_bytes()).hexdigest()
+            for p in sorted(path.rglob("*")) if p.is_file()}
+
+
+def test_same_settings_give_a_byte_identical_store(reference, tmp_path):
+    """No run timing or other clock-dependent value in the store: the same settings, the same DVC hash."""
+    again = _collect(tmp_path, "same")
+    assert _tree_md5(again) == _tree_md5(reference)
+    assert not any("wall" in k for k in zarr.open_group(str(again), mode="r").attrs)
+
+
 def test_killed_collection_resumes_without_losing_or_repeating_a_scene(reference, tmp_path):
     proc = _collect(tmp_path, "killed", wait=False)
     path = tmp_path / "killed.zarr"

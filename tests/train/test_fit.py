@@ -1,7 +1,5 @@
 """Step-1 training loop: NaN handling keeps the last good checkpoint; the datamodule splits by scene."""
 
-import numpy as np
-import pytest
 import torch
 
 from epg.models.checkpoint import load_checkpoint

@@ -1,0 +1,21 @@
+# @package _global_
+# The paper's data sizes and training (Sec. IV-A), for a GPU machine or a cluster: `dvc exp run -S profile=paper`.
+profile: paper
+collect:
+  n_scenes: 270          # x 3 observations x ~7.4 masks x 600 grasps = ~3.6M labels (paper)
+  grasps_per_mask: 600
+  observations_per_scene: 3
+  rgb: true
+train_grasp:
+  epochs: 30             # paper: 30 epochs over the whole store
+  steps_per_epoch: 0     # 0 = one pass over the training data per epoch, a fresh permutation each time
+  batch_size: 32
+  crop_px: 0
+  closed_loop_scenes: 25
+  threads: 16
+train_critic:
+  epochs: 15             # paper: 15 epochs
+  steps_per_epoch: 0
+  batch_size: 128
+  crop_px: 0
+  threads: 16

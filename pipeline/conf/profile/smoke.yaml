@@ -1,0 +1,22 @@
+# @package _global_
+# The whole pipeline in a few minutes (CI): `dvc exp run -S profile=smoke`. Only the keys listed change.
+profile: smoke
+sim:
+  image_size: 64
+collect:
+  n_scenes: 6
+  max_objects: 6
+  grasps_per_mask: 8
+  commit_every: 2
+train_grasp:
+  epochs: 1
+  steps_per_epoch: 3
+  batch_size: 2
+  crop_px: 32
+  closed_loop_counts: [4]
+  closed_loop_scenes: 1
+train_critic:
+  epochs: 1
+  steps_per_epoch: 3
+  batch_size: 4
+  crop_px: 32

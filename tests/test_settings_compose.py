@@ -1,0 +1,133 @@
+"""Settings compose: params.yaml is the default composition of pipeline/conf, an explicit -S beats the profile
+(through the real `dvc exp run`), and each stage depends on exactly the keys it reads (through `dvc status`)."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pipeline.compose import compose
+from pipeline.params import load_params, model_settings, section
+
+ROOT = Path(__file__).resolve().parents[1]
+DVC = [sys.executable, "-m", "dvc"]
+
+
+def test_committed_params_yaml_is_the_default_composition():
+    committed = yaml.safe_load((ROOT / "params.yaml").read_text())
+    assert committed == yaml.safe_load(compose([])), "params.yaml is stale: run `python -m pipeline.compose`"
+
+
+@pytest.mark.parametrize("profile", ["default", "smoke", "paper"])
+def test_every_profile_builds_every_section(tmp_path, profile):
+    from epg.data.collect import CollectSettings
+    from epg.sim.config import SimSettings
+    from epg.train.settings import TrainSettings
+
+    f = tmp_path / "params.yaml"
+    f.write_text(compose([f"profile={profile}"]))
+    p = load_params(f)
+    assert p["profile"] == profile
+    sim = section(p, "sim", SimSettings)
+    model = model_settings(p, sim.image_size)
+    section(p, "collect", CollectSettings)
+    for name in ("train_grasp", "train_critic"):
+        t = section(p, name, TrainSettings)
+        assert t.crop_px % model.spatial_divisor == 0 and sim.image_size % model.spatial_divisor == 0
+
+
+def test_an_explicit_override_beats_the_profile_in_composition():
+    p = yaml.safe_load(compose(["profile=paper", "train_grasp.epochs=3"]))
+    assert p["train_grasp"]["epochs"] == 3 and p["collect"]["grasps_per_mask"] == 600 and p["profile"] == "paper"
+
+
+def test_model_image_size_is_not_a_second_setting(tmp_path):
+    f = tmp_path / "params.yaml"
+    f.write_text(yaml.safe_dump({"sim": {"image_size": 64}, "model": {"image_size": 128}}))
+    with pytest.raises(ValueError, match="model.image_size is not a setting: the nets take sim.image_size"):
+        model_settings(load_params(f), 64)
+    f.write_text(yaml.safe_dump({"profile": "smoke", "profiles": {"smoke": {}}}))
+    with pytest.raises(ValueError, match="pipeline.compose"):
+        load_params(f)
+
+
+def _repo_copy(tmp_path: Path, dvc_yaml: str | None = None) -> Path:
+    """A git + DVC repository holding this project's settings (and its dvc.yaml/dvc.lock, or ``dvc_yaml``)."""
+    repo = tmp_path / "repo"
+    shutil.copytree(ROOT / "pipeline" / "conf", repo / "pipeline" / "conf")
+    (repo / ".dvc").mkdir()
+    shutil.copy(ROOT / ".dvc" / "config", repo / ".dvc" / "config")
+    shutil.copy(ROOT / "params.yaml", repo / "params.yaml")
+    if dvc_yaml is None:
+        shutil.copy(ROOT / "dvc.yaml", repo / "dvc.yaml")
+        _lock_current_params(repo)
+    else:
+        (repo / "dvc.yaml").write_text(dvc_yaml)
+    git = ["git", "-c", "user.name=epg-test", "-c", "user.email=test@epg.invalid"]
+    subprocess.run(["git", "init", "-q"], cwd=repo, check=True)
+    subprocess.run([*git, "add", "-A"], cwd=repo, check=True)
+    subprocess.run([*git, "commit", "-qm", "settings"], cwd=repo, check=True)
+    return repo
+
+
+def _lock_current_params(repo: Path) -> None:
+    """The committed dvc.lock with each stage's params set to today's params.yaml values, as after a run: so the
+    test sees only what its own edit changes, whatever state the committed lock is in."""
+    stages = yaml.safe_load((repo / "dvc.yaml").read_text())["stages"]
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    lock = yaml.safe_load((ROOT / "dvc.lock").read_text())
+    for name, stage in stages.items():
+        values = {}
+        for key in stage.get("params", []):
+            v = params
+            for part in key.split("."):
+                v = v[part]
+            values[key] = v
+        lock["stages"].setdefault(name, {"cmd": stage["cmd"]})["params"] = {"params.yaml": values}
+    (repo / "dvc.lock").write_text(yaml.safe_dump(lock, sort_keys=False))
+
+
+def test_dvc_exp_run_applies_an_explicit_override_after_the_profile(tmp_path):
+    stage = ("stages:\n  dump:\n    cmd: python -c \"import shutil; shutil.copy('params.yaml', 'seen.yaml')\"\n"
+             "    params: [train_grasp, collect]\n    outs: [seen.yaml]\n")
+    repo = _repo_copy(tmp_path, stage)
+    r = subprocess.run([*DVC, "exp", "run", "-S", "profile=paper", "-S", "train_grasp.epochs=3"], cwd=repo,
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    seen = yaml.safe_load((repo / "seen.yaml").read_text())
+    assert seen["profile"] == "paper" and seen["train_grasp"]["epochs"] == 3
+    assert seen["train_grasp"]["batch_size"] == 32 and seen["collect"]["grasps_per_mask"] == 600
+
+
+def _param_changes(repo: Path) -> dict:
+    r = subprocess.run([*DVC, "status", "--json"], cwd=repo, capture_output=True, text=True, check=True)
+    out = {}
+    for stage, changes in json.loads(r.stdout or "{}").items():
+        for c in changes:
+            if isinstance(c, dict) and "changed deps" in c:
+                out[stage] = c["changed deps"].get("params.yaml", {})
+    return out
+
+
+@pytest.mark.parametrize("key, reruns", [(("train_critic", "lr"), {"train_critic"}),
+                                         (("train_grasp", "epochs"), {"train_grasp"}),
+                                         (("model", "equivariant"), {"train_grasp", "train_critic"}),
+                                         (("sim", "image_size"), {"collect", "train_grasp", "train_critic"}),
+                                         (("collect", "workers"), {"collect"})])
+def test_a_stage_depends_only_on_the_keys_it_reads(tmp_path, key, reruns):
+    repo = _repo_copy(tmp_path)
+    before = _param_changes(repo)
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    value = params[key[0]][key[1]]
+    params[key[0]][key[1]] = (not value) if isinstance(value, bool) else value * 2 + 1
+    # neither the name of the size nor a section no step-1 stage reads may rerun anything by itself
+    params["profile"] = "renamed"
+    params.setdefault("evaluate", {})["rounds"] = 7
+    (repo / "params.yaml").write_text(yaml.safe_dump(params))
+    after = _param_changes(repo)
+    changed = {s for s in set(before) | set(after) if before.get(s) != after.get(s)}
+    assert changed == reruns, (before, after)
