@@ -39,7 +39,13 @@ stages:
       - data/grasps.zarr
       - epg/sim
       - epg/models
-      - epg/train
+      - epg/train/datasets.py
+      - epg/train/datamodule.py
+      - epg/train/fit.py
+      - epg/train/metrics.py
+      - epg/train/modules.py
+      - epg/train/sampling.py
+      - epg/train/settings.py
       - epg/devices.py
       - epg/tracking.py
       - epg/evaluation/closed_loop.py
@@ -71,7 +77,13 @@ stages:
       - epg/settings.py
       - data/grasps.zarr
       - epg/models
-      - epg/train
+      - epg/train/datasets.py
+      - epg/train/datamodule.py
+      - epg/train/fit.py
+      - epg/train/metrics.py
+      - epg/train/modules.py
+      - epg/train/sampling.py
+      - epg/train/settings.py
       - epg/devices.py
       - epg/tracking.py
       - epg/report/curves.py
@@ -96,6 +108,52 @@ stages:
       - reports/train_critic/curve.csv:
           cache: false
 
+  train_push:
+    cmd: python -m pipeline.train_push --graspnet data/models/graspnet.pt --criticnet data/models/criticnet.pt --out data/models/pushnet.pt --critic-out data/models/criticnet_finetuned.pt --reports reports/train_push
+    deps:
+      - pipeline/train_push.py
+      - pipeline/params.py
+      - pipeline/common.py
+      - epg/settings.py
+      - data/models/graspnet.pt
+      - data/models/criticnet.pt
+      - epg/sim
+      - epg/models
+      - epg/policy
+      - epg/train/bandit.py
+      - epg/train/push_learner.py
+      - epg/train/push_settings.py
+      - epg/train/push_train.py
+      - epg/train/fit.py
+      - epg/evaluation/push_gain.py
+      - epg/devices.py
+      - epg/tracking.py
+      - epg/report/push_curves.py
+      - epg/report/draw.py
+      - epg/report/episodes.py
+    params:
+      - sim
+      - model
+      - train_critic.crop_px
+      - push
+    outs:
+      - data/models/pushnet.pt
+      - data/models/criticnet_finetuned.pt
+      - reports/train_push/settings.json:
+          cache: false
+      - reports/train_push/push_gain.json:
+          cache: false
+      - reports/train_push/curve.png:
+          cache: false
+      - reports/train_push/episodes:
+          cache: false
+    metrics:
+      - reports/train_push/metrics.json:
+          cache: false
+    plots:
+      - reports/train_push/curve.csv:
+          cache: false
+
 plots:
   - GraspNet learning curve:
       x: step
@@ -105,3 +163,7 @@ plots:
       x: step
       y:
         reports/train_critic/curve.csv: [train_loss, val_mse, val_auc]
+  - PushNet bandit training:
+      x: step
+      y:
+        reports/train_push/curve.csv: [reward, success_after, push_loss, critic_mse]

@@ -40,4 +40,27 @@ train_critic:
   closed_loop_scenes: 0
   accelerator: auto
   seed: 0
+push:
+  max: 5
+  tau: 0.8
+  steps: 600
+  epsilon_start: 0.5
+  epsilon_end: 0.05
+  epsilon_decay_steps: 400
+  lr: 0.0001
+  critic_lr: 1.0e-05
+  huber_delta: 1.0
+  batch_size: 2
+  replay_size: 500
+  critic_batch_size: 8
+  min_objects: 5
+  max_objects: 15
+  masks: sim
+  reach_m: 0.12
+  eval_targets: 40
+  eval_objects:
+  - 10
+  - 15
+  accelerator: auto
+  seed: 0
 profile: default

@@ -15,7 +15,7 @@ def stage_parser(doc: str, **paths: str) -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=doc)
     ap.add_argument("--params", default="params.yaml")
     for name, default in paths.items():
-        ap.add_argument(f"--{name}", default=default)
+        ap.add_argument(f"--{name.replace('_', '-')}", dest=name, default=default)
     ap.add_argument("--no-mlflow", action="store_true", help="do not log to MLflow (tests, quick tries)")
     return ap
 

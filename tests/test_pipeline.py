@@ -20,6 +20,8 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
         "train_grasp": {"epochs": 2, "steps_per_epoch": 2, "batch_size": 2, "crop_px": 16,
                         "closed_loop_counts": [2], "closed_loop_scenes": 1, "val_fraction": 0.34},
         "train_critic": {"epochs": 1, "steps_per_epoch": 2, "batch_size": 4, "crop_px": 16, "val_fraction": 0.34},
+        "push": {"steps": 3, "epsilon_decay_steps": 2, "min_objects": 3, "max_objects": 4, "eval_targets": 1,
+                 "eval_objects": [4], "batch_size": 2, "critic_batch_size": 2},
     }
     pfile = tmp_path / "params.yaml"
     pfile.write_text(yaml.safe_dump(params))
@@ -36,6 +38,9 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
     run("pipeline.train_critic", "--store", str(store), "--out", str(tmp_path / "c.pt"), "--reports",
         str(tmp_path / "cr"))
 
+    run("pipeline.train_push", "--graspnet", str(tmp_path / "g.pt"), "--criticnet", str(tmp_path / "c.pt"),
+        "--out", str(tmp_path / "p.pt"), "--critic-out", str(tmp_path / "cf.pt"), "--reports", str(tmp_path / "p"))
+
     collect = json.loads((tmp_path / "c/metrics.json").read_text())
     assert collect["labels"] > 0 and 0 <= collect["positive_rate"] <= 1
     assert (tmp_path / "c/README.md").read_text().count("![](") >= 1
@@ -49,7 +54,12 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
 
     from epg.models.checkpoint import load_checkpoint
 
-    for ckpt, kind in (("g.pt", "graspnet"), ("c.pt", "criticnet")):
+    push = json.loads((tmp_path / "p/metrics.json").read_text())
+    assert push["steps"] == 3 and push["eval_targets"] == 1 and push["steps_per_s"] > 0
+    assert len((tmp_path / "p/curve.csv").read_text().splitlines()) == 4 and (tmp_path / "p/curve.png").exists()
+    gain = json.loads((tmp_path / "p/push_gain.json").read_text())
+    assert gain["none"]["successes"] == 0 and set(gain) >= {"random", "pushnet", "episodes"}
+    for ckpt, kind in (("g.pt", "graspnet"), ("c.pt", "criticnet"), ("p.pt", "pushnet"), ("cf.pt", "criticnet")):
         net, settings = load_checkpoint(tmp_path / ckpt)
         assert net.kind == kind and settings.image_size == 32
 

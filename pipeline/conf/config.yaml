@@ -52,3 +52,25 @@ train_critic:
   accelerator: auto
   seed: 0
 
+
+push:                      # step 2 (train_push) and the decision rule (evaluation)
+  max: 5                   # pushes allowed per target before the grasp is forced (paper: 5); 0 = never push
+  tau: 0.8                 # CriticNet score at which the policy grasps instead of pushing
+  steps: 600               # bandit steps (paper: 2000)
+  epsilon_start: 0.5
+  epsilon_end: 0.05
+  epsilon_decay_steps: 400
+  lr: 0.0001               # PushNet
+  critic_lr: 0.00001       # CriticNet fine-tuning
+  huber_delta: 1.0
+  batch_size: 2
+  replay_size: 500
+  critic_batch_size: 8
+  min_objects: 5
+  max_objects: 15
+  masks: sim               # sim (exact) or depth (depth-only segmenter)
+  reach_m: 0.12
+  eval_targets: 40         # held-out targets of the push-gain check (PushNet vs random vs no push)
+  eval_objects: [10, 15]
+  accelerator: auto
+  seed: 0

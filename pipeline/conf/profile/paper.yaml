@@ -19,3 +19,11 @@ train_critic:
   batch_size: 128
   crop_px: 0
   threads: 16
+push:
+  steps: 2000            # paper: 2000 PushNet steps, CriticNet fine-tuned for as many
+  epsilon_decay_steps: 1500
+  batch_size: 8
+  critic_batch_size: 32
+  eval_targets: 300
+  eval_objects: [10, 15, 20, 25]
+  threads: 16

@@ -20,3 +20,10 @@ train_critic:
   steps_per_epoch: 3
   batch_size: 4
   crop_px: 32
+push:
+  steps: 6
+  epsilon_decay_steps: 4
+  min_objects: 4
+  max_objects: 6
+  eval_targets: 2
+  eval_objects: [6]

@@ -1,0 +1,96 @@
+"""Does a pusher free targets? Imagined grasp success after up to ``max_pushes`` pushes, on held-out scenes of
+test objects, for targets whose first imagined grasp fails; every pusher on the same targets from the same state.
+
+Pushers: ``none`` (0 by construction on these targets: it is the reference the others must beat), ``random``
+(a uniformly random candidate push, seeded per target) and ``pushnet`` (PushNet's best candidate). Counts come
+with Wilson 95 % intervals.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from tqdm import tqdm
+
+from epg.policy.pushing import choose_push, push_candidates, push_q_maps
+from epg.train.bandit import Episode, PushEpisodes
+
+EVAL_SEED = 515151  # held-out scenes: never the training scenes (those draw seeds from the stage's generator)
+
+
+def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (0, 1 for n = 0)."""
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    den = 1 + z * z / n
+    mid = (p + z * z / (2 * n)) / den
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return float(max(0.0, mid - half)), float(min(1.0, mid + half))
+
+
+def random_pusher(space, push_distance_m: float, reach_m: float) -> Callable:
+    def choose(ep: Episode, pushnet_unused, rng):
+        cands = push_candidates(ep.obs.height_m, ep.labels == ep.target, space, push_distance_m, reach_m=reach_m)
+        return choose_push(None, cands, space, 1.0, rng)
+    return choose
+
+
+def pushnet_pusher(space, push_distance_m: float, reach_m: float) -> Callable:
+    def choose(ep: Episode, pushnet, rng):
+        cands = push_candidates(ep.obs.height_m, ep.labels == ep.target, space, push_distance_m, reach_m=reach_m)
+        q = push_q_maps(pushnet, ep.obs.height_m, ep.labels, ep.target)
+        return choose_push(q, cands, space, 0.0, rng)
+    return choose
+
+
+def compare_pushers(env: PushEpisodes, pushnet, pushers: dict[str, Callable], n_targets: int,
+                    object_counts: tuple[int, ...], seed: int = EVAL_SEED, max_scenes: int = 200) -> dict:
+    """{"targets": n, "<name>": {"successes", "rate", "ci95", "pushes"}, "episodes": [...]} over ``n_targets``.
+
+    ``env`` must keep fallen objects (``remove_fallen=False``) so that each target's initial state restores.
+    """
+    sim = env.sim
+    out = {name: {"successes": 0, "pushes": 0} for name in ["none", *pushers]}
+    episodes, n = [], 0
+    bar = tqdm(total=n_targets, desc="push gain", unit="target", dynamic_ncols=True)
+    for scene in range(max_scenes):
+        if n >= n_targets:
+            break
+        env.new_scene(object_counts[scene % len(object_counts)], seed=seed + scene)
+        state = sim.save_state()
+        for obj in sorted(sim.objects):
+            if n >= n_targets:
+                break
+            sim.restore_state(state)
+            first = env.episode_for(obj)
+            if first is None:
+                continue  # hidden, or its first imagined grasp succeeds: not a push-gain target
+            n += 1
+            record = {"scene": scene, "object": obj, "before": first.before.score}
+            for name, choose in pushers.items():
+                sim.restore_state(state)
+                ep = env.episode_for(obj)
+                rng = np.random.default_rng([seed, scene, obj])
+                while ep is not None and not ep.done:
+                    choice = choose(ep, pushnet, rng)
+                    if choice is None:
+                        break
+                    env.push(ep, choice)
+                success = bool(ep is not None and ep.before.success)
+                out[name]["successes"] += int(success)
+                out[name]["pushes"] += 0 if ep is None else ep.pushes
+                record[name] = {"success": success, "pushes": [] if ep is None else
+                                [(c.x, c.y, c.theta) for c, _, _ in ep.history]}
+            episodes.append(record)
+            env.imagined.clear()
+            bar.update(1)
+        sim.restore_state(state)
+        sim.release_state(state)
+    bar.close()
+    for v in out.values():
+        v["rate"] = v["successes"] / max(n, 1)
+        v["ci95"] = wilson(v["successes"], n)
+    out["targets"], out["episodes"] = n, episodes
+    return out

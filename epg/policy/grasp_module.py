@@ -1,0 +1,39 @@
+"""The grasp side of the push-grasp policy as an interface: a grasp proposer and a grasp scorer.
+
+PushNet is trained against whatever grasp module the Grasp Imagination Module is given (the paper's Table I pairs
+a baseline's grasp module with our PushNet); ``EPGGraspModule`` is ours: GraspNet's best grasp on the target's
+mask, scored by CriticNet.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+import torch
+
+from epg.action_space import ActionSpace
+from epg.policy.grasping import GraspChoice, best_grasp_in_mask, critic_score, grasp_map
+
+
+class GraspModule(Protocol):
+    def propose(self, height: np.ndarray, labels: np.ndarray, target: int) -> GraspChoice | None:
+        """The grasp to try on the target (label id in ``labels``), or None when it has no visible mask."""
+
+    def score(self, height: np.ndarray, labels: np.ndarray, target: int, choice: GraspChoice) -> float:
+        """How good that grasp looks, in [0, 1]."""
+
+
+class EPGGraspModule:
+    """GraspNet proposes (best entry of its grasp map on the target's mask), CriticNet scores."""
+
+    def __init__(self, graspnet: torch.nn.Module, criticnet: torch.nn.Module, space: ActionSpace,
+                 critic_crop_px: int):
+        self.graspnet, self.criticnet = graspnet.eval(), criticnet.eval()
+        self.space, self.crop = space, critic_crop_px
+
+    def propose(self, height: np.ndarray, labels: np.ndarray, target: int) -> GraspChoice | None:
+        return best_grasp_in_mask(grasp_map(self.graspnet, height), labels == target, self.space)
+
+    def score(self, height: np.ndarray, labels: np.ndarray, target: int, choice: GraspChoice) -> float:
+        return critic_score(self.criticnet, height, labels, target, choice, self.space, self.crop)

@@ -1,0 +1,33 @@
+"""Pictures of push episodes, like the paper's Fig. 1: the height map with the target highlighted, numbered push
+arrows, and the final imagined grasp as a rectangle with the fingers (green: it succeeds, red: it fails)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from epg.action_space import ActionSpace
+from epg.report.draw import BLUE, GREEN, RED, draw_grasp, draw_push, render_scene
+
+TARGET_RED = np.array([230, 40, 40], np.float32)
+
+
+def episode_picture(space: ActionSpace, height_m: np.ndarray, labels: np.ndarray, target: int,
+                    pushes: list[tuple[float, float, float]], push_distance_m: float, grasp=None,
+                    grasp_success: bool = False, scale: int = 4, title: str = "") -> np.ndarray:
+    """RGB image of the scene before the episode, with its pushes (1, 2, ...) and the final grasp."""
+    img = render_scene(height_m, None, scale).astype(np.float32)
+    m = cv2.resize((labels == target).astype(np.uint8), None, fx=scale, fy=scale,
+                   interpolation=cv2.INTER_NEAREST).astype(bool)
+    img[m] = 0.45 * img[m] + 0.55 * TARGET_RED
+    img = img.astype(np.uint8)
+    for i, (x, y, th) in enumerate(pushes, 1):
+        draw_push(img, space, x, y, th, push_distance_m, BLUE, scale)
+        u = int(((x - space.center_xy[0]) / space.pixel_size_m + space.image_size / 2) * scale)
+        v = int((space.image_size / 2 - (y - space.center_xy[1]) / space.pixel_size_m) * scale)
+        cv2.putText(img, str(i), (u + 3, v - 3), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
+    if grasp is not None:
+        draw_grasp(img, space, grasp.x, grasp.y, grasp.theta, GREEN if grasp_success else RED, scale, thickness=2)
+    if title:
+        cv2.putText(img, title, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 255), 1, cv2.LINE_AA)
+    return img

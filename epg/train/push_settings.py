@@ -1,0 +1,75 @@
+"""Settings of step 2 (params.yaml section ``push``): PushNet's contextual bandit and the decision rule."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class PushSettings:
+    max: int = 5
+    """Pushes allowed per target before the grasp is forced (paper: 5); 0 = never push."""
+    tau: float = 0.8
+    """CriticNet score at or above which the policy grasps instead of pushing (the decision rule, evaluation)."""
+    steps: int = 600
+    """Bandit steps, one push and one PushNet update each (paper: 2000)."""
+    epsilon_start: float = 0.5
+    epsilon_end: float = 0.05
+    epsilon_decay_steps: int = 400
+    """Exploration: epsilon falls linearly from start to end over this many steps, then stays."""
+    lr: float = 1e-4
+    """PushNet's Adam learning rate."""
+    critic_lr: float = 1e-5
+    """CriticNet's fine-tuning learning rate (MSE on the imagined grasps and their outcomes)."""
+    huber_delta: float = 1.0
+    """delta of eq. 3's Huber loss."""
+    batch_size: int = 2
+    """Transitions per PushNet update: the newest and ones drawn from the replay of recent pushes."""
+    replay_size: int = 500
+    critic_batch_size: int = 8
+    """Imagined grasps per CriticNet fine-tuning step (drawn from a replay of the same size)."""
+    min_objects: int = 5
+    max_objects: int = 15
+    """Training scenes (training objects): object count drawn in [min, max]. Fewer than 5 rarely makes a grasp
+    fail; the paper's step-1 scenes hold 2-15."""
+    masks: str = "sim"
+    """Mask source: "sim" (the simulator's exact masks) or "depth" (DepthEdgeMasks, no learned weights)."""
+    reach_m: float = 0.12
+    """Candidate pushes start within this distance of the target's centre."""
+    eval_targets: int = 40
+    """Held-out targets (test objects, first imagined grasp fails) of the push-gain check at the end."""
+    eval_objects: tuple[int, ...] = (10, 15)
+    """Object counts of the check's scenes (used in turn)."""
+    seed: int = 0
+    threads: int = 2
+    accelerator: str = "auto"
+
+    def validate(self) -> PushSettings:
+        from epg.devices import ACCELERATORS
+
+        if self.max < 0:
+            raise ValueError(f"push.max must be >= 0 (got {self.max}); 0 = never push")
+        if not 0.0 <= self.tau <= 1.0:
+            raise ValueError(f"push.tau must be in [0, 1] (got {self.tau})")
+        for name in ("steps", "batch_size", "replay_size", "critic_batch_size", "threads"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"push.{name} must be >= 1 (got {getattr(self, name)})")
+        if not 0.0 <= self.epsilon_end <= self.epsilon_start <= 1.0:
+            raise ValueError(f"need 0 <= push.epsilon_end <= push.epsilon_start <= 1 (got {self.epsilon_end}, "
+                             f"{self.epsilon_start})")
+        if not 2 <= self.min_objects <= self.max_objects <= 40:
+            raise ValueError(f"need 2 <= push.min_objects <= push.max_objects <= 40 (got {self.min_objects}, "
+                             f"{self.max_objects})")
+        if self.masks not in ("sim", "depth"):
+            raise ValueError(f"push.masks must be 'sim' or 'depth' (got {self.masks!r})")
+        if self.lr <= 0 or self.critic_lr < 0 or self.huber_delta <= 0 or self.reach_m <= 0:
+            raise ValueError("push.lr, push.huber_delta and push.reach_m must be positive, push.critic_lr >= 0")
+        if self.eval_targets < 0 or any(n < 2 for n in self.eval_objects):
+            raise ValueError("push.eval_targets must be >= 0 and push.eval_objects counts >= 2")
+        if self.accelerator not in ACCELERATORS:
+            raise ValueError(f"push.accelerator must be one of {ACCELERATORS} (got {self.accelerator!r})")
+        return self
+
+    def epsilon(self, step: int) -> float:
+        f = min(1.0, step / max(1, self.epsilon_decay_steps))
+        return self.epsilon_start + f * (self.epsilon_end - self.epsilon_start)

@@ -1,0 +1,69 @@
+"""Step 2's loop: epsilon-greedy pushes in the bandit environment, a PushNet update and a CriticNet fine-tuning
+step after each (paper Sec. III-C, step 2)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+from tqdm import tqdm
+
+from epg.policy.pushing import choose_push, push_candidates, push_q_maps
+from epg.train.bandit import Episode, PushEpisodes
+from epg.train.push_learner import CriticFineTuner, PushLearner
+from epg.train.push_settings import PushSettings
+
+
+def train_push(env: PushEpisodes, learner: PushLearner, critic: CriticFineTuner, settings: PushSettings,
+               push_distance_m: float, rng: np.random.Generator,
+               on_episode: Callable[[Episode], None] | None = None,
+               on_step: Callable[[dict], None] | None = None) -> list[dict]:
+    """Run ``settings.steps`` pushes; returns one row per step (reward, epsilon, losses, scores, success)."""
+    space = env.sim.space
+    history: list[dict] = []
+    ep: Episode | None = None
+    t0 = time.time()
+    bar = tqdm(total=settings.steps, desc="train_push", unit="step", dynamic_ncols=True)
+    skipped = 0
+    while len(history) < settings.steps:
+        if ep is None or ep.done:
+            if ep is not None and on_episode is not None:
+                on_episode(ep)
+            ep = env.next_episode()
+            if ep.done:  # push.max = 0: nothing to learn
+                raise ValueError("push.max = 0 means never push: there is nothing for train_push to learn")
+        step = len(history)
+        eps = settings.epsilon(step)
+        cands = push_candidates(ep.obs.height_m, ep.labels == ep.target, space, push_distance_m,
+                                reach_m=settings.reach_m)
+        q = push_q_maps(learner.net, ep.obs.height_m, ep.labels, ep.target) if cands.any() else None
+        choice = choose_push(q, cands, space, eps, rng)
+        if choice is None:
+            ep.done, skipped = True, skipped + 1  # no push start near the target touches anything
+            continue
+        before = ep.before
+        t = env.push(ep, choice)
+        learner.add(t)
+        loss = learner.update()
+        for item in env.imagined:
+            critic.add(*item)
+        env.imagined.clear()
+        critic_mse = critic.update()
+        row = {"step": step + 1, "reward": t.reward, "epsilon": eps, "push_loss": loss,
+               "critic_mse": float("nan") if critic_mse is None else critic_mse, "score_before": before.score,
+               "score_after": ep.before.score, "success_after": float(ep.before.success),
+               "explored": float(np.isnan(choice.q)), "episode_done": float(ep.done),
+               "wall_s": time.time() - t0}
+        history.append(row)
+        if on_step is not None:
+            on_step(row)
+        bar.set_postfix(reward=f"{np.mean([h['reward'] for h in history[-50:]]):.3f}", eps=f"{eps:.2f}",
+                        steps_per_s=f"{len(history) / max(time.time() - t0, 1e-6):.2f}")
+        bar.update(1)
+    bar.close()
+    if ep is not None and on_episode is not None and ep.history:
+        on_episode(ep)
+    if history:
+        history[-1]["skipped_episodes"] = skipped
+    return history
