@@ -39,6 +39,9 @@ stages:
       - data/grasps.zarr
       - epg/sim
       - epg/models
+      - epg/action_space.py
+      - epg/gripper_geometry.py
+      - epg/data/store.py
       - epg/train/datasets.py
       - epg/train/datamodule.py
       - epg/train/fit.py
@@ -77,6 +80,10 @@ stages:
       - epg/settings.py
       - data/grasps.zarr
       - epg/models
+      - epg/action_space.py
+      - epg/gripper_geometry.py
+      - epg/data/store.py
+      - epg/sim/config.py
       - epg/train/datasets.py
       - epg/train/datamodule.py
       - epg/train/fit.py
@@ -120,7 +127,11 @@ stages:
       - epg/sim
       - epg/models
       - epg/policy
-      - epg/train/bandit.py
+      - epg/action_space.py
+      - epg/gripper_geometry.py
+      - epg/train/settings.py
+      - epg/report/curves.py
+      - epg/policy/episodes.py
       - epg/train/push_learner.py
       - epg/train/push_settings.py
       - epg/train/push_train.py
@@ -131,11 +142,30 @@ stages:
       - epg/report/push_curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
-    params:
+    params:  # every push key but tau, which only the decision rule (evaluation) reads
       - sim
       - model
       - train_critic.crop_px
-      - push
+      - push.max
+      - push.steps
+      - push.epsilon_start
+      - push.epsilon_end
+      - push.epsilon_decay_steps
+      - push.lr
+      - push.critic_lr
+      - push.huber_delta
+      - push.batch_size
+      - push.replay_size
+      - push.critic_batch_size
+      - push.min_objects
+      - push.max_objects
+      - push.masks
+      - push.reach_m
+      - push.eval_targets
+      - push.eval_objects
+      - push.seed
+      - push.threads
+      - push.accelerator
     outs:
       - data/models/pushnet.pt
       - data/models/criticnet_finetuned.pt

@@ -83,9 +83,12 @@ def main(argv: list[str] | None = None) -> None:
         store = GraspStore(args.out)
         rates = write_data_report(store, args.report, settings)
         # throughput over every run that wrote this store (a rerun on a complete store adds nothing)
-        total_wall = earlier_wall_s(timing, store.root.attrs["fingerprint"]) or wall_before + wall
+        total_wall = earlier_wall_s(timing, store.root.attrs["fingerprint"])
+        # a store brought in complete (dvc pull/checkout) has no timing beside it: no throughput to report
+        known = total_wall > 0 and not (start == cs.n_scenes and wall_before == 0.0)
         metrics = {"labels": store.n_grasps, "observations": store.n_obs, "positive_rate": rates["positive_rate"],
-                   "labels_per_s": store.n_grasps / max(total_wall, 1e-6), "wall_s": total_wall,
+                   "labels_per_s": store.n_grasps / total_wall if known else None,
+                   "wall_s": total_wall if known else None,
                    "wall_s_this_run": wall, "workers": cs.n_workers, "resumed_at_scene": start}
         finish("collect", run, metrics, args.report, artifacts=(Path(args.report) / "README.md",))
 

@@ -15,6 +15,7 @@ from epg.devices import resolve_device
 from epg.evaluation.push_gain import compare_pushers, pushnet_pusher, random_pusher
 from epg.models.checkpoint import load_checkpoint, save_checkpoint
 from epg.models.factory import build_pushnet
+from epg.policy.episodes import PushEpisodes
 from epg.policy.grasp_module import EPGGraspModule
 from epg.policy.imagination import GraspImagination
 from epg.report.draw import save_png
@@ -23,11 +24,11 @@ from epg.report.push_curves import plot_push_curves
 from epg.sim.config import SimSettings
 from epg.sim.env import PushGraspSim
 from epg.sim.masks import DepthEdgeMasks, SimMasks
-from epg.train.bandit import PushEpisodes
 from epg.train.fit import seed_everything
 from epg.train.push_learner import CriticFineTuner, PushLearner
 from epg.train.push_settings import PushSettings
 from epg.train.push_train import train_push
+from epg.train.settings import TrainSettings
 from pipeline.common import finish, stage_parser, tracked, write_json
 from pipeline.params import load_params, model_settings, section
 
@@ -42,24 +43,22 @@ def main(argv: list[str] | None = None) -> None:
     sim_s = section(params, "sim", SimSettings)
     ps = section(params, "push", PushSettings)
     ms = model_settings(params, sim_s.image_size)
-    crop = int((params.get("train_critic") or {}).get("crop_px", 48))
-    if ps.max == 0:
-        raise ValueError(f"{args.params}: push.max = 0 means never push; train_push has nothing to learn (the "
-                         f"evaluation runs without PushNet at push.max = 0)")
+    crop = section(params, "train_critic", TrainSettings).crop_px  # the crop CriticNet was trained on
     for path in (args.graspnet, args.criticnet):
         if not Path(path).exists():
             raise FileNotFoundError(f"{path}: no step-1 checkpoint; run `dvc repro train_grasp train_critic` first")
     torch.set_num_threads(ps.threads)
     device = resolve_device(ps.accelerator)
     graspnet, g_settings = load_checkpoint(args.graspnet)
-    criticnet, _ = load_checkpoint(args.criticnet, train=True)
-    if g_settings.image_size != sim_s.image_size:
-        raise ValueError(f"{args.graspnet} was trained on {g_settings.image_size} px images, sim.image_size is "
-                         f"{sim_s.image_size}")
+    criticnet, c_settings = load_checkpoint(args.criticnet, train=True)
+    for path, st in ((args.graspnet, g_settings), (args.criticnet, c_settings)):
+        if st.image_size != sim_s.image_size:
+            raise ValueError(f"{path} was trained on {st.image_size} px images, sim.image_size is {sim_s.image_size}")
     graspnet, criticnet = graspnet.to(device), criticnet.to(device)
     seed_everything(ps.seed)  # before PushNet is built: its initial weights are seeded
     pushnet = build_pushnet(ms).to(device)
-    rng = np.random.default_rng(ps.seed)
+    # separate streams: the twin's augmentation draws must not change the scenes the bandit sees
+    env_rng, act_rng, learn_rng, critic_rng = (np.random.default_rng([ps.seed, k]) for k in range(4))
     reports = Path(args.reports)
     (reports / "episodes").mkdir(parents=True, exist_ok=True)
     settings = {"push": asdict(ps), "sim": asdict(sim_s), "model": asdict(ms), "critic_crop_px": crop}
@@ -69,10 +68,11 @@ def main(argv: list[str] | None = None) -> None:
         grasp = EPGGraspModule(graspnet, criticnet, sim.space, crop)
         criticnet.train()  # stays in train mode (acts under no_grad): see epg/train/push_learner.py
         env = PushEpisodes(sim, GraspImagination(sim, grasp), masks, ps.max, ps.min_objects, ps.max_objects,
-                           "train", rng)
+                           "train", env_rng)
         learner = PushLearner(pushnet, sim.space, ps.lr, ps.huber_delta, ps.batch_size, ps.replay_size,
-                              augment=not ms.equivariant, rng=rng)
-        critic = CriticFineTuner(criticnet, sim.space, crop, ps.critic_lr, ps.critic_batch_size, ps.replay_size, rng)
+                              augment=not ms.equivariant, rng=learn_rng)
+        critic = CriticFineTuner(criticnet, sim.space, crop, ps.critic_lr, ps.critic_batch_size, ps.replay_size,
+                                 critic_rng)
         pictures = []
 
         def on_episode(ep) -> None:
@@ -85,44 +85,75 @@ def main(argv: list[str] | None = None) -> None:
 
                 mlflow.log_metrics({k: v for k, v in row.items() if np.isfinite(v)}, step=row["step"])
 
-        history = train_push(env, learner, critic, ps, sim_s.push_distance_m, rng, on_episode, on_step)
+        if ps.max == 0:  # never push: nothing to learn; the nets are written as they are, for later stages
+            print("[train_push] push.max = 0: never push; PushNet stays untrained and CriticNet as step 1 left it")
+            history = []
+        else:
+            history = train_push(env, learner, critic, ps, sim_s.push_distance_m, act_rng, on_episode, on_step)
         save_checkpoint(args.out, pushnet, ms)
-        save_checkpoint(args.critic_out, criticnet, ms)
+        save_checkpoint(args.critic_out, criticnet, c_settings)
         _write_curve(history, reports)
         for i, ep in enumerate(pictures):
-            _, _, after = ep.history[-1]
-            height, labels, target = ep.start
-            img = episode_picture(sim.space, height, labels, target, [(c.x, c.y, c.theta) for c, _, _ in ep.history],
-                                  sim_s.push_distance_m, after.choice, after.success,
-                                  title=f"training episode {i + 1}: reward " +
-                                        ", ".join(f"{r:.2f}" for _, r, _ in ep.history))
-            save_png(reports / "episodes" / f"train_{i + 1}.png", img)
+            save_png(reports / "episodes" / f"train_{i + 1}.png",
+                     _episode_pair(sim.space, ep, sim_s.push_distance_m, f"training episode {i + 1}"))
         # the push-gain check: held-out scenes of test objects, the same targets for every pusher
         eval_env = PushEpisodes(sim, GraspImagination(sim, grasp), masks, ps.max, ps.min_objects, ps.max_objects,
                                 "test", np.random.default_rng(ps.seed + 1), remove_fallen=False)
         pushers = {"random": random_pusher(sim.space, sim_s.push_distance_m, ps.reach_m),
                    "pushnet": pushnet_pusher(sim.space, sim_s.push_distance_m, ps.reach_m)}
-        gain = compare_pushers(eval_env, pushnet, pushers, ps.eval_targets, ps.eval_objects) if ps.eval_targets \
-            else {"targets": 0, "episodes": []}
+        if ps.max == 0:
+            pushers = {}
+        gain, shots = compare_pushers(
+            eval_env, pushnet, pushers, ps.eval_targets, ps.eval_objects, n_pictures=3,
+            picture=lambda ep, title: _episode_pair(sim.space, ep, sim_s.push_distance_m, title)) \
+            if ps.eval_targets else ({"targets": 0, "episodes": []}, [])
         write_json(reports / "push_gain.json", gain)
-        q = len(history) // 4 or 1
-        wall = history[-1]["wall_s"]
-        metrics = {"steps": len(history), "train_wall_s": wall, "steps_per_s": len(history) / max(wall, 1e-6),
-                   "reward_first_quarter": float(np.mean([h["reward"] for h in history[:q]])),
-                   "reward_last_quarter": float(np.mean([h["reward"] for h in history[-q:]])),
-                   "success_after_push_first_quarter": float(np.mean([h["success_after"] for h in history[:q]])),
-                   "success_after_push_last_quarter": float(np.mean([h["success_after"] for h in history[-q:]])),
-                   "critic_mse_last_quarter": float(np.nanmean([h["critic_mse"] for h in history[-q:]])),
-                   "episodes_without_candidates": history[-1].get("skipped_episodes", 0),
-                   "eval_targets": gain["targets"]}
-        for name in ("none", "random", "pushnet"):
-            if name in gain:
-                metrics[f"eval_success_{name}"] = gain[name]["rate"]
-                metrics[f"eval_successes_{name}"] = gain[name]["successes"]
+        for i, (name, img) in enumerate(shots):
+            save_png(reports / "episodes" / f"eval_{name}_{i + 1}.png", img)
+        metrics = _metrics(history, gain)
         finish("train_push", run, metrics, reports, settings, artifacts=(args.out, args.critic_out))
 
 
+def _mean(rows: list[dict], key: str) -> float | None:
+    v = [r[key] for r in rows if np.isfinite(r[key])]
+    return float(np.mean(v)) if v else None  # None: JSON null, not NaN
+
+
+def _metrics(history: list[dict], gain: dict) -> dict:
+    q = len(history) // 4 or 1
+    wall = history[-1]["wall_s"] if history else 0.0
+    m = {"steps": len(history), "train_wall_s": wall, "steps_per_s": len(history) / wall if wall else 0.0,
+         "reward_first_quarter": _mean(history[:q], "reward"), "reward_last_quarter": _mean(history[-q:], "reward"),
+         "success_after_push_first_quarter": _mean(history[:q], "success_after"),
+         "success_after_push_last_quarter": _mean(history[-q:], "success_after"),
+         "critic_mse_last_quarter": _mean(history[-q:], "critic_mse"),
+         "episodes_without_candidates": history[-1].get("skipped_episodes", 0) if history else 0,
+         "eval_targets": gain["targets"]}
+    for name in ("none", "random", "pushnet"):
+        if name in gain:
+            m[f"eval_success_{name}"] = gain[name]["rate"]
+            m[f"eval_successes_{name}"] = gain[name]["successes"]
+    if "paired" in gain:
+        m.update({f"eval_{k}": v for k, v in gain["paired"].items()})
+    return m
+
+
+def _episode_pair(space, ep, push_distance_m: float, title: str) -> np.ndarray:
+    """Before (with the numbered pushes) and after (with the final imagined grasp), side by side."""
+    height, labels, target = ep.start
+    choices = [(c.x, c.y, c.theta) for c, *_ in ep.history]
+    rewards = ", ".join(f"{r:.2f}" for _, r, *_ in ep.history)
+    before = episode_picture(space, height, labels, target, choices, push_distance_m,
+                             title=f"{title}: rewards {rewards}")
+    _, _, after, height_after = ep.history[-1]
+    after_img = episode_picture(space, height_after, ep.labels, ep.target, [], push_distance_m, after.choice,
+                                after.success, title="after: imagined grasp " + ("succeeds" if after.success
+                                                                                 else "fails"))
+    return np.concatenate([before, np.full((before.shape[0], 6, 3), 255, np.uint8), after_img], axis=1)
+
+
 def _write_curve(history: list[dict], reports: Path) -> None:
+    """Per-step rows for `dvc plots` and the curve picture (a header only when nothing was trained)."""
     keys = ["step", "reward", "epsilon", "push_loss", "critic_mse", "score_before", "score_after", "success_after",
             "explored", "wall_s"]
     with (reports / "curve.csv").open("w", newline="") as f:

@@ -41,6 +41,14 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
     run("pipeline.train_push", "--graspnet", str(tmp_path / "g.pt"), "--criticnet", str(tmp_path / "c.pt"),
         "--out", str(tmp_path / "p.pt"), "--critic-out", str(tmp_path / "cf.pt"), "--reports", str(tmp_path / "p"))
 
+    # push.max = 0 (never push): the stage still writes its outputs, trains nothing, and only "none" is compared
+    params["push"]["max"] = 0
+    pfile.write_text(yaml.safe_dump(params))
+    run("pipeline.train_push", "--graspnet", str(tmp_path / "g.pt"), "--criticnet", str(tmp_path / "c.pt"),
+        "--out", str(tmp_path / "p0.pt"), "--critic-out", str(tmp_path / "cf0.pt"), "--reports", str(tmp_path / "p0"))
+    never = json.loads((tmp_path / "p0/metrics.json").read_text())
+    assert never["steps"] == 0 and "eval_success_pushnet" not in never and (tmp_path / "p0.pt").exists()
+
     collect = json.loads((tmp_path / "c/metrics.json").read_text())
     assert collect["labels"] > 0 and 0 <= collect["positive_rate"] <= 1
     assert (tmp_path / "c/README.md").read_text().count("![](") >= 1

@@ -93,14 +93,15 @@ def _lock_current_params(repo: Path) -> None:
 
 def test_dvc_exp_run_applies_an_explicit_override_after_the_profile(tmp_path):
     stage = ("stages:\n  dump:\n    cmd: python -c \"import shutil; shutil.copy('params.yaml', 'seen.yaml')\"\n"
-             "    params: [train_grasp, collect]\n    outs: [seen.yaml]\n")
+             "    params: [train_grasp, collect, push]\n    outs: [seen.yaml]\n")
     repo = _repo_copy(tmp_path, stage)
-    r = subprocess.run([*DVC, "exp", "run", "-S", "profile=paper", "-S", "train_grasp.epochs=3"], cwd=repo,
-                       capture_output=True, text=True)
+    r = subprocess.run([*DVC, "exp", "run", "-S", "profile=paper", "-S", "train_grasp.epochs=3", "-S", "push.max=3"],
+                       cwd=repo, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     seen = yaml.safe_load((repo / "seen.yaml").read_text())
     assert seen["profile"] == "paper" and seen["train_grasp"]["epochs"] == 3
     assert seen["train_grasp"]["batch_size"] == 32 and seen["collect"]["grasps_per_mask"] == 600
+    assert seen["push"]["max"] == 3 and seen["push"]["steps"] == 2000
 
 
 def _param_changes(repo: Path) -> dict:
@@ -115,8 +116,11 @@ def _param_changes(repo: Path) -> dict:
 
 @pytest.mark.parametrize("key, reruns", [(("train_critic", "lr"), {"train_critic"}),
                                          (("train_grasp", "epochs"), {"train_grasp"}),
-                                         (("model", "equivariant"), {"train_grasp", "train_critic"}),
-                                         (("sim", "image_size"), {"collect", "train_grasp", "train_critic"}),
+                                         (("model", "equivariant"), {"train_grasp", "train_critic", "train_push"}),
+                                         (("sim", "image_size"), {"collect", "train_grasp", "train_critic",
+                                                                  "train_push"}),
+                                         (("push", "max"), {"train_push"}),
+                                         (("train_critic", "crop_px"), {"train_critic", "train_push"}),
                                          (("collect", "workers"), {"collect"})])
 def test_a_stage_depends_only_on_the_keys_it_reads(tmp_path, key, reruns):
     repo = _repo_copy(tmp_path)
@@ -124,10 +128,28 @@ def test_a_stage_depends_only_on_the_keys_it_reads(tmp_path, key, reruns):
     params = yaml.safe_load((repo / "params.yaml").read_text())
     value = params[key[0]][key[1]]
     params[key[0]][key[1]] = (not value) if isinstance(value, bool) else value * 2 + 1
-    # neither the name of the size nor a section no step-1 stage reads may rerun anything by itself
+    # neither the name of the size nor a section no stage reads may rerun anything by itself
     params["profile"] = "renamed"
     params.setdefault("evaluate", {})["rounds"] = 7
     (repo / "params.yaml").write_text(yaml.safe_dump(params))
     after = _param_changes(repo)
     changed = {s for s in set(before) | set(after) if before.get(s) != after.get(s)}
     assert changed == reruns, (before, after)
+
+
+def test_config_lists_every_setting_so_that_a_plain_dash_s_can_set_it():
+    import dataclasses
+
+    from epg.data.collect import CollectSettings
+    from epg.models.configuration import ModelSettings
+    from epg.sim.config import SimSettings
+    from epg.train.push_settings import PushSettings
+    from epg.train.settings import TrainSettings
+
+    cfg = yaml.safe_load(compose([]))
+    classes = {"sim": SimSettings, "collect": CollectSettings, "model": ModelSettings, "train_grasp": TrainSettings,
+               "train_critic": TrainSettings, "push": PushSettings}
+    for name, cls in classes.items():
+        fields = {f.name for f in dataclasses.fields(cls)} - ({"image_size"} if name == "model" else set())
+        assert set(cfg[name]) == fields, name
+    assert yaml.safe_load(compose(["train_grasp.threads=8"]))["train_grasp"]["threads"] == 8

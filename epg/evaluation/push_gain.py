@@ -13,8 +13,8 @@ from collections.abc import Callable
 import numpy as np
 from tqdm import tqdm
 
+from epg.policy.episodes import Episode, PushEpisodes
 from epg.policy.pushing import choose_push, push_candidates, push_q_maps
-from epg.train.bandit import Episode, PushEpisodes
 
 EVAL_SEED = 515151  # held-out scenes: never the training scenes (those draw seeds from the stage's generator)
 
@@ -46,14 +46,18 @@ def pushnet_pusher(space, push_distance_m: float, reach_m: float) -> Callable:
 
 
 def compare_pushers(env: PushEpisodes, pushnet, pushers: dict[str, Callable], n_targets: int,
-                    object_counts: tuple[int, ...], seed: int = EVAL_SEED, max_scenes: int = 200) -> dict:
-    """{"targets": n, "<name>": {"successes", "rate", "ci95", "pushes"}, "episodes": [...]} over ``n_targets``.
+                    object_counts: tuple[int, ...], seed: int = EVAL_SEED, max_scenes: int = 200,
+                    picture: Callable | None = None, n_pictures: int = 0) -> tuple[dict, list]:
+    """({"targets": n, "<name>": {"successes", "rate", "ci95", "pushes"}, "paired": {...}, "episodes": [...]},
+    pictures) over ``n_targets``; ``picture(ep, name)`` draws an episode (the first ``n_pictures`` of each pusher).
 
     ``env`` must keep fallen objects (``remove_fallen=False``) so that each target's initial state restores.
+    An episode stops at the first imagined success (the training-time quantity: what ``push.max`` pushes can do
+    for the imagined grasp, not the tau decision rule of the full policy).
     """
     sim = env.sim
     out = {name: {"successes": 0, "pushes": 0} for name in ["none", *pushers]}
-    episodes, n = [], 0
+    episodes, pictures, n = [], [], 0
     bar = tqdm(total=n_targets, desc="push gain", unit="target", dynamic_ncols=True)
     for scene in range(max_scenes):
         if n >= n_targets:
@@ -72,17 +76,21 @@ def compare_pushers(env: PushEpisodes, pushnet, pushers: dict[str, Callable], n_
             for name, choose in pushers.items():
                 sim.restore_state(state)
                 ep = env.episode_for(obj)
+                if ep is None or ep.before != first.before:
+                    raise RuntimeError(f"push gain: scene {scene}, object {obj}: the imagined grasp differs after "
+                                       f"restoring the initial state (save/restore is not exact)")
                 rng = np.random.default_rng([seed, scene, obj])
                 while ep is not None and not ep.done:
                     choice = choose(ep, pushnet, rng)
                     if choice is None:
                         break
                     env.push(ep, choice)
-                success = bool(ep is not None and ep.before.success)
+                success = bool(ep.before.success)
                 out[name]["successes"] += int(success)
-                out[name]["pushes"] += 0 if ep is None else ep.pushes
-                record[name] = {"success": success, "pushes": [] if ep is None else
-                                [(c.x, c.y, c.theta) for c, _, _ in ep.history]}
+                out[name]["pushes"] += ep.pushes
+                record[name] = {"success": success, "pushes": [(c.x, c.y, c.theta) for c, *_ in ep.history]}
+                if picture is not None and ep.history and sum(p[0] == name for p in pictures) < n_pictures:
+                    pictures.append((name, picture(ep, f"{name}, scene {scene}, target {obj}")))
             episodes.append(record)
             env.imagined.clear()
             bar.update(1)
@@ -93,4 +101,17 @@ def compare_pushers(env: PushEpisodes, pushnet, pushers: dict[str, Callable], n_
         v["rate"] = v["successes"] / max(n, 1)
         v["ci95"] = wilson(v["successes"], n)
     out["targets"], out["episodes"] = n, episodes
-    return out
+    if "pushnet" in pushers and "random" in pushers:
+        out["paired"] = paired_counts(episodes, "pushnet", "random")
+    return out, pictures
+
+
+def paired_counts(episodes: list[dict], a: str, b: str) -> dict:
+    """Targets freed by ``a`` only and by ``b`` only, and the two-sided exact sign test (McNemar) p-value."""
+    from math import comb
+
+    only_a = sum(e[a]["success"] and not e[b]["success"] for e in episodes)
+    only_b = sum(e[b]["success"] and not e[a]["success"] for e in episodes)
+    k, m = min(only_a, only_b), only_a + only_b
+    p = min(1.0, 2 * sum(comb(m, i) for i in range(k + 1)) / 2**m) if m else 1.0
+    return {f"{a}_only": only_a, f"{b}_only": only_b, "sign_test_p": p}

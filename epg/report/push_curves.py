@@ -15,6 +15,13 @@ def plot_push_curves(history: list[dict], png: str | Path, window: int = 50) -> 
     over ``window`` steps, with epsilon."""
     import numpy as np
 
+    if not history:  # push.max = 0: nothing was trained
+        fig, ax = plt.subplots(figsize=(4, 1.5))
+        ax.axis("off")
+        ax.text(0.5, 0.5, "no bandit steps (push.max = 0)", ha="center", va="center")
+        fig.savefig(png, dpi=90)
+        plt.close(fig)
+        return
     steps = np.array([h["step"] for h in history])
 
     def smooth(key: str) -> np.ndarray:

@@ -14,6 +14,9 @@ ROWS = {
     "collect": ["labels", "observations", "positive_rate", "labels_per_s", "wall_s", "workers"],
     "train_grasp": ["val_auc", "val_accuracy", "val_bce", "val_ece", "gsr", "train_wall_s"],
     "train_critic": ["val_auc", "val_accuracy", "val_mse", "val_ece", "train_wall_s"],
+    "train_push": ["steps", "steps_per_s", "train_wall_s", "reward_first_quarter", "reward_last_quarter",
+                   "success_after_push_first_quarter", "success_after_push_last_quarter", "critic_mse_last_quarter",
+                   "eval_targets", "eval_successes_none", "eval_successes_random", "eval_successes_pushnet"],
 }
 
 

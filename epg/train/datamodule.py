@@ -18,8 +18,9 @@ CRITIC_VAL_SAMPLES = 2000  # held-out grasps scored after every epoch (a fixed r
 
 class GraspDataModule(L.LightningDataModule):
     """``kind="grasp"``: GraspNet crops (train) and whole held-out observations (val); ``kind="critic"``:
-    CriticNet's 4-map inputs of single grasps. The store is validated here, in the parent process, and read
-    lazily by each DataLoader worker."""
+    CriticNet's 4-map inputs of single grasps. The store is validated and read here, in the parent process (the
+    split sizes fix the samplers); DataLoader workers read it again themselves (forked zarr handles can
+    deadlock)."""
 
     def __init__(self, store: str | Path, settings: TrainSettings, kind: str, augment: bool):
         super().__init__()

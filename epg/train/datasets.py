@@ -84,7 +84,8 @@ class GraspCropDataset(Dataset):
 
     @property
     def n_items(self) -> int:
-        return len(self.a.grasps_of(self.split) if self.crop else self.a.obs_of(self.split))
+        grasps, observations = self._index()
+        return len(grasps if self.crop else observations)
 
     def __len__(self) -> int:
         return self.n_items

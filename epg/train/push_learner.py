@@ -18,7 +18,7 @@ from epg.action_space import ActionSpace
 from epg.devices import device_of
 from epg.models.augmentation import random_rotation_deg, rotation_augment
 from epg.models.inputs import critic_inputs
-from epg.train.bandit import Transition
+from epg.policy.episodes import Transition
 
 
 class PushLearner:

@@ -9,10 +9,12 @@ from collections.abc import Callable
 import numpy as np
 from tqdm import tqdm
 
+from epg.policy.episodes import Episode, PushEpisodes
 from epg.policy.pushing import choose_push, push_candidates, push_q_maps
-from epg.train.bandit import Episode, PushEpisodes
 from epg.train.push_learner import CriticFineTuner, PushLearner
 from epg.train.push_settings import PushSettings
+
+MAX_SKIPPED = 200  # targets without any candidate push, beyond one per step taken, before giving up
 
 
 def train_push(env: PushEpisodes, learner: PushLearner, critic: CriticFineTuner, settings: PushSettings,
@@ -41,6 +43,9 @@ def train_push(env: PushEpisodes, learner: PushLearner, critic: CriticFineTuner,
         choice = choose_push(q, cands, space, eps, rng)
         if choice is None:
             ep.done, skipped = True, skipped + 1  # no push start near the target touches anything
+            if skipped > MAX_SKIPPED + len(history):
+                raise RuntimeError(f"train_push: {skipped} targets in a row had no candidate push "
+                                   f"(push.reach_m={settings.reach_m} too small?)")
             continue
         before = ep.before
         t = env.push(ep, choice)

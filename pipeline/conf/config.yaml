@@ -13,6 +13,26 @@ sim:
   push_distance_m: 0.10
   solver_iterations: 20
   primitive_fraction: 0.35
+  # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
+  render_rgb: true
+  push_height_m: 0.012
+  push_speed_m_s: 0.25
+  grasp_depth_m: 0.025
+  min_tip_height_m: 0.004
+  lift_height_m: 0.1
+  grip_force_n: 40.0
+  timestep_s: 0.004166666666666667  # 1/240 s
+  object_friction: 0.8
+  finger_friction: 1.2
+  rolling_friction: 0.0005
+  rest_check_s: 1.0
+  rest_tol_m: 0.0005
+  gripper:
+    opening_m: 0.085
+    finger_thickness_m: 0.012
+    finger_width_m: 0.02
+    finger_length_m: 0.05
+    palm_height_m: 0.02
 
 collect:
   n_scenes: 120
@@ -26,13 +46,28 @@ collect:
   commit_every: 4
   rgb: false
   seed: 0
+  # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
+  min_mask_px: 10
 
 model:
   equivariant: true        # false: the non-equivariant twins, trained with rotation augmentation (ablation)
                            # (the nets' image size is sim.image_size)
+  # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
+  group_order: 6
+  n_grasp_orientations: 18
+  n_push_orientations: 18
+  kernel_size: 3
+  unet_convs_per_level: 1
+  grasp_widths: [8, 16, 32, 32]
+  critic_widths: [8, 16, 32]
+  critic_blocks: 1
+  push_unet1_widths: [8, 16, 16, 32]
+  push_unet2_widths: [8, 16, 16, 32]
+  push_graph_fields: 8
+  graph_edge_threshold_px: 48.0
 
 train_grasp:
-  epochs: 10
+  epochs: 7                # validation AUC levels off at ~840 steps (0.938) and validation BCE rises after it
   steps_per_epoch: 120     # every epoch draws 960 fresh crops (no repeats until all ~64k grasps are used)
   batch_size: 8
   lr: 0.001
@@ -41,9 +76,16 @@ train_grasp:
   closed_loop_scenes: 4
   accelerator: auto       # auto: a GPU where there is one, else the CPU; or cpu, gpu
   seed: 0
+  # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
+  weight_decay: 1.0e-05
+  max_labels_per_crop: 256
+  val_fraction: 0.1
+  augment: null            # null: rotation augmentation for the twins only
+  num_workers: 0
+  threads: 2
 
 train_critic:
-  epochs: 12
+  epochs: 12               # validation AUC still creeps up at 2,400 steps (0.946); each epoch takes ~17 s
   steps_per_epoch: 200     # 3,200 fresh grasps per epoch
   batch_size: 16
   lr: 0.001
@@ -51,15 +93,22 @@ train_critic:
   closed_loop_scenes: 0
   accelerator: auto
   seed: 0
-
+  # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
+  weight_decay: 1.0e-05
+  max_labels_per_crop: 256
+  val_fraction: 0.1
+  augment: null
+  closed_loop_counts: [5, 10, 15]
+  num_workers: 0
+  threads: 2
 
 push:                      # step 2 (train_push) and the decision rule (evaluation)
   max: 5                   # pushes allowed per target before the grasp is forced (paper: 5); 0 = never push
   tau: 0.8                 # CriticNet score at which the policy grasps instead of pushing
-  steps: 600               # bandit steps (paper: 2000)
+  steps: 900               # bandit steps (paper: 2000); about 1 step/s on 2 cores
   epsilon_start: 0.5
   epsilon_end: 0.05
-  epsilon_decay_steps: 400
+  epsilon_decay_steps: 600
   lr: 0.0001               # PushNet
   critic_lr: 0.00001       # CriticNet fine-tuning
   huber_delta: 1.0
@@ -74,3 +123,6 @@ push:                      # step 2 (train_push) and the decision rule (evaluati
   eval_objects: [10, 15]
   accelerator: auto
   seed: 0
+  # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
+  threads: 2
+

@@ -41,3 +41,12 @@ def test_layouts_differ_by_seed_and_case():
     assert len(constrained_layout(1, 0)) != len(constrained_layout(3, 0))
     with pytest.raises(ValueError, match="case must be 1..8"):
         constrained_case(9, 0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", range(1, N_CASES + 1))
+def test_no_direct_grasp_at_more_seeds(sim, case):
+    """Every second mask pixel x 18 orientations at seeds 3-12 (minutes: -m slow)."""
+    for seed in range(3, 13):
+        sim.load_layout(constrained_case(case, seed).placements)
+        assert direct_grasp_successes(sim, stride=2) == 0, (case, seed)

@@ -184,3 +184,12 @@ def test_scene_after_a_push_is_at_rest(sim):
             sim.restore_state(state)
             sim.release_state(state)
     assert moved and max(moved) <= 2.0, moved
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("split", ["train", "test"])
+def test_many_reset_scenes_are_really_at_rest(sim, split):
+    """The same check over 20 seeds per object count, both object splits (minutes: -m slow)."""
+    worst = max(_moved_when_woken_mm((sim.reset_scene(n, seed=100 + seed, split=split), sim)[1])
+                for n in (5, 10, 15, 20, 25) for seed in range(20))
+    assert worst <= 2.0

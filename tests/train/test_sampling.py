@@ -67,3 +67,28 @@ def test_full_pass_epoch_in_the_datamodule_covers_every_training_grasp_once(synt
     data = GraspDataModule(synthetic_store, s, "critic", augment=False)
     n = data.train_ds.n_items
     assert len(data.train_sampler) == n and sorted(data.train_sampler.items_of(2)) == list(range(n))
+
+
+def test_lightning_fit_feeds_fresh_items_every_epoch(synthetic_store, tmp_path):
+    """Through the real Trainer (which calls the sampler's set_epoch): the epochs' item sets are disjoint."""
+    from epg.models.configuration import ModelSettings
+    from epg.models.factory import build_graspnet
+    from epg.train.fit import fit
+    from epg.train.modules import GraspNetModule
+
+    s = TrainSettings(epochs=2, steps_per_epoch=2, batch_size=2, crop_px=16, val_fraction=0.3, threads=1)
+    data = GraspDataModule(synthetic_store, s, "grasp", augment=False)
+    seen = []
+    original = data.train_ds.__class__.__getitem__
+
+    class Recording(data.train_ds.__class__):
+        def __getitem__(self, key):
+            seen.append(int(key))
+            return original(self, key)
+
+    data.train_ds.__class__ = Recording
+    ms = ModelSettings(image_size=32, grasp_widths=(4, 4))
+    fit(GraspNetModule(build_graspnet(ms), 1e-3, 0.0), data, s, ms, tmp_path / "g.pt", tmp_path / "curve.csv", None)
+    n = data.train_ds.n_items
+    epochs = [{k % n for k in seen if k // n == e} for e in (0, 1)]
+    assert len(seen) == 8 and all(len(e) == 4 for e in epochs) and not epochs[0] & epochs[1]

@@ -11,6 +11,7 @@ train_grasp:
   steps_per_epoch: 0     # 0 = one pass over the training data per epoch, a fresh permutation each time
   batch_size: 32
   crop_px: 0
+  max_labels_per_crop: 8192  # whole images: every labelled entry of an observation (~4,400 at 600 per mask)
   closed_loop_scenes: 25
   threads: 16
 train_critic:

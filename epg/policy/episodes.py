@@ -1,4 +1,5 @@
-"""Step 2's environment (paper Sec. III-C, Fig. 3): scenes, targets whose imagined grasp fails, pushes, rewards.
+"""The push-episode environment of step 2 (paper Sec. III-C, Fig. 3), shared by training and evaluation:
+scenes, targets whose imagined grasp fails, pushes, rewards.
 
 The paper's episode logic: a scene is initialised and segmented; for each mask in turn the Grasp Imagination
 Module simulates the grasp module's grasp (and restores the scene) until one fails; that mask is the target of a
@@ -9,8 +10,8 @@ scene as the pushes left it); a new scene when all masks are done.
 Edge cases the paper leaves open, as done here:
 - the target pushed out of the workspace, or hidden so that it has no mask: no grasp, score 0, so the reward is
   minus the score before; the episode ends;
-- a push that moves nothing (blocked at the start, or it touched nothing): the scene is unchanged, so the imagined
-  grasp and its score are too, reward 0; it counts as a push;
+- a push that moves nothing (blocked at the start, or no object moved 1 mm): the scene is unchanged, so the
+  imagined grasp is not simulated again: reward 0; it counts as a push;
 - objects pushed off the table (out of the workspace) are taken out of the scene: they cannot come back.
 Masks are tracked across a push through the simulator's object id (exact masks keep their ids; with depth-only
 masks the target is the mask covering most of the object).
@@ -27,6 +28,7 @@ from epg.policy.pushing import PushChoice
 from epg.sim.camera import Observation
 
 NO_GRASP = ImaginedGrasp(None, 0.0, False, 0)
+STILL_M = 0.001  # a push after which no object moved this much left the scene as it was
 
 
 @dataclass
@@ -40,7 +42,7 @@ class Episode:
     before: ImaginedGrasp  # the imagined grasp on the current scene
     pushes: int = 0
     done: bool = False
-    history: list = field(default_factory=list)  # (PushChoice, reward, ImaginedGrasp after) per push
+    history: list = field(default_factory=list)  # (PushChoice, reward, ImaginedGrasp after, height after) per push
     start: tuple = ()  # (height, labels, target) before the first push, for pictures
 
     def __post_init__(self) -> None:
@@ -124,16 +126,21 @@ class PushEpisodes:
         if ep.done:
             raise RuntimeError("push on a finished episode")
         result = self.sim.push(choice.x, choice.y, choice.theta, obs=ep.obs)
+        if result.blocked or max(result.moved_m.values(), default=0.0) < STILL_M:
+            return self._record(ep, choice, ep.obs, ep.labels, ep.target, ep.before)
         if self.remove_fallen:
             for k in result.left_workspace:
                 self.sim.remove_object(k)
         obs, labels = self._observe()
         gone = ep.object_id not in self.sim.objects or ep.object_id in result.left_workspace
         target = 0 if gone else mask_of(labels, obs.label, ep.object_id)
-        after = self._imagine(obs, labels, target)
+        return self._record(ep, choice, obs, labels, target, self._imagine(obs, labels, target))
+
+    def _record(self, ep: Episode, choice: PushChoice, obs: Observation, labels: np.ndarray, target: int,
+                after: ImaginedGrasp) -> Transition:
         reward = push_reward(ep.before, after)
         transition = Transition(ep.obs.height_m, ep.labels, ep.target, choice.index, reward)
-        ep.history.append((choice, reward, after))
+        ep.history.append((choice, reward, after, obs.height_m))
         ep.pushes += 1
         ep.obs, ep.labels, ep.target, ep.before = obs, labels, target, after
         ep.done = after.success or not target or ep.pushes >= self.max_pushes
