@@ -98,7 +98,7 @@ def main(argv: list[str] | None = None) -> None:
                      _episode_pair(sim.space, ep, sim_s.push_distance_m, f"training episode {i + 1}"))
         # the push-gain check: held-out scenes of test objects, the same targets for every pusher
         eval_env = PushEpisodes(sim, GraspImagination(sim, grasp), masks, ps.max, ps.min_objects, ps.max_objects,
-                                "test", np.random.default_rng(ps.seed + 1), remove_fallen=False)
+                                "test", np.random.default_rng(ps.seed + 1))
         pushers = {"random": random_pusher(sim.space, sim_s.push_distance_m, ps.reach_m),
                    "pushnet": pushnet_pusher(sim.space, sim_s.push_distance_m, ps.reach_m)}
         if ps.max == 0:
@@ -128,7 +128,7 @@ def _metrics(history: list[dict], gain: dict) -> dict:
          "success_after_push_last_quarter": _mean(history[-q:], "success_after"),
          "critic_mse_last_quarter": _mean(history[-q:], "critic_mse"),
          "episodes_without_candidates": history[-1].get("skipped_episodes", 0) if history else 0,
-         "eval_targets": gain["targets"]}
+         "eval_targets": gain["targets"], "eval_start_mismatches": gain.get("start_mismatches", 0)}
     for name in ("none", "random", "pushnet"):
         if name in gain:
             m[f"eval_success_{name}"] = gain[name]["rate"]

@@ -51,36 +51,40 @@ def compare_pushers(env: PushEpisodes, pushnet, pushers: dict[str, Callable], n_
     """({"targets": n, "<name>": {"successes", "rate", "ci95", "pushes"}, "paired": {...}, "episodes": [...]},
     pictures) over ``n_targets``; ``picture(ep, name)`` draws an episode (the first ``n_pictures`` of each pusher).
 
-    ``env`` must keep fallen objects (``remove_fallen=False``) so that each target's initial state restores.
+    ``env`` draws the scenes; each (target, pusher) starts from a fresh drop of its scene.
     An episode stops at the first imagined success (the training-time quantity: what ``push.max`` pushes can do
     for the imagined grasp, not the tau decision rule of the full policy).
     """
-    sim = env.sim
     out = {name: {"successes": 0, "pushes": 0} for name in ["none", *pushers]}
-    episodes, pictures, n = [], [], 0
+    episodes, pictures, n, mismatches = [], [], 0, 0
     bar = tqdm(total=n_targets, desc="push gain", unit="target", dynamic_ncols=True)
     for scene in range(max_scenes):
         if n >= n_targets:
             break
-        env.new_scene(object_counts[scene % len(object_counts)], seed=seed + scene)
-        state = sim.save_state()
-        for obj in sorted(sim.objects):
+        n_objects, scene_seed = object_counts[scene % len(object_counts)], seed + scene
+        env.new_scene(n_objects, seed=scene_seed)
+        objects = sorted(env.sim.objects)
+        for obj in objects:
             if n >= n_targets:
                 break
-            sim.restore_state(state)
+            # every pusher starts from a freshly dropped copy of the scene (same seed, same scene): a restored
+            # state was measured to differ after many pushes (Bullet's broadphase is not part of a saved state)
+            env.new_scene(n_objects, seed=scene_seed)
             first = env.episode_for(obj)
             if first is None:
                 continue  # hidden, or its first imagined grasp succeeds: not a push-gain target
             n += 1
             record = {"scene": scene, "object": obj, "before": first.before.score}
             for name, choose in pushers.items():
-                sim.restore_state(state)
+                env.new_scene(n_objects, seed=scene_seed)
                 ep = env.episode_for(obj)
                 if ep is None or ep.before != first.before:
-                    raise RuntimeError(f"push gain: scene {scene}, object {obj}: the imagined grasp differs after "
-                                       f"restoring the initial state (save/restore is not exact)")
+                    mismatches += 1  # counted and reported; the pusher still runs from its own start
+                    if ep is None:
+                        record[name] = {"success": False, "pushes": []}
+                        continue
                 rng = np.random.default_rng([seed, scene, obj])
-                while ep is not None and not ep.done:
+                while not ep.done:
                     choice = choose(ep, pushnet, rng)
                     if choice is None:
                         break
@@ -94,13 +98,11 @@ def compare_pushers(env: PushEpisodes, pushnet, pushers: dict[str, Callable], n_
             episodes.append(record)
             env.imagined.clear()
             bar.update(1)
-        sim.restore_state(state)
-        sim.release_state(state)
     bar.close()
     for v in out.values():
         v["rate"] = v["successes"] / max(n, 1)
         v["ci95"] = wilson(v["successes"], n)
-    out["targets"], out["episodes"] = n, episodes
+    out["targets"], out["episodes"], out["start_mismatches"] = n, episodes, mismatches
     if "pushnet" in pushers and "random" in pushers:
         out["paired"] = paired_counts(episodes, "pushnet", "random")
     return out, pictures

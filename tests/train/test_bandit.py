@@ -230,3 +230,26 @@ def test_critic_fine_tuning_changes_its_eval_mode_output():
         after = float(critic(maps))
     assert after != before
     assert after > before  # trained towards success
+
+
+def test_depth_only_masks_track_the_target_through_a_freeing_push(bsim):
+    """With the depth-edge segmenter the target is whichever mask covers the simulator's object, before and after."""
+    from epg.sim.masks import DepthEdgeMasks
+
+    cc = constrained_case(1, seed=0)
+    bsim.load_layout(cc.placements)
+    env = PushEpisodes(bsim, GraspImagination(bsim, AcrossAxisGrasp(bsim.space, cc.placements[0].yaw + np.pi / 2)),
+                       DepthEdgeMasks(), 5, 5, 10, "test", np.random.default_rng(0))
+    ep = env.episode_for(1)
+    assert ep is not None and ep.target > 0
+    obs = bsim.observe()
+    overlap = ((ep.labels == ep.target) & (obs.label == 1)).sum() / (obs.label == 1).sum()
+    assert overlap > 0.5
+    t = env.push(ep, PushChoice(*cc.freeing_push, (0, 0, 0), float("nan")))
+    assert ep.target > 0 and t.reward == 1.0
+
+
+def test_a_hidden_target_has_no_episode(bsim):
+    _lone_cube(bsim)
+    env = _env(bsim, NeverGrasp(bsim.space, 0.0))
+    assert env.episode_for(99) is None  # no such object in view: nothing to push for
