@@ -108,8 +108,9 @@ def main(argv: list[str] | None = None) -> None:
             picture=lambda ep, title: _episode_pair(sim.space, ep, sim_s.push_distance_m, title)) \
             if ps.eval_targets else ({"targets": 0, "episodes": []}, [])
         write_json(reports / "push_gain.json", gain)
-        for i, (name, img) in enumerate(shots):
-            save_png(reports / "episodes" / f"eval_{name}_{i + 1}.png", img)
+        for name in {n for n, _ in shots}:
+            for i, img in enumerate([im for n, im in shots if n == name], 1):
+                save_png(reports / "episodes" / f"eval_{name}_{i}.png", img)
         metrics = _metrics(history, gain)
         finish("train_push", run, metrics, reports, settings, artifacts=(args.out, args.critic_out))
 
@@ -146,9 +147,10 @@ def _episode_pair(space, ep, push_distance_m: float, title: str) -> np.ndarray:
     before = episode_picture(space, height, labels, target, choices, push_distance_m,
                              title=f"{title}: rewards {rewards}")
     _, _, after, height_after = ep.history[-1]
+    outcome = "target out of view" if not ep.target else \
+        "imagined grasp " + ("succeeds" if after.success else "fails")
     after_img = episode_picture(space, height_after, ep.labels, ep.target, [], push_distance_m, after.choice,
-                                after.success, title="after: imagined grasp " + ("succeeds" if after.success
-                                                                                 else "fails"))
+                                after.success, title=f"after: {outcome}")
     return np.concatenate([before, np.full((before.shape[0], 6, 3), 255, np.uint8), after_img], axis=1)
 
 

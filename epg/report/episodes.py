@@ -17,9 +17,10 @@ def episode_picture(space: ActionSpace, height_m: np.ndarray, labels: np.ndarray
                     grasp_success: bool = False, scale: int = 4, title: str = "") -> np.ndarray:
     """RGB image of the scene before the episode, with its pushes (1, 2, ...) and the final grasp."""
     img = render_scene(height_m, None, scale).astype(np.float32)
-    m = cv2.resize((labels == target).astype(np.uint8), None, fx=scale, fy=scale,
-                   interpolation=cv2.INTER_NEAREST).astype(bool)
-    img[m] = 0.45 * img[m] + 0.55 * TARGET_RED
+    if target > 0:  # 0: the target has no mask (pushed out of view or hidden)
+        m = cv2.resize((labels == target).astype(np.uint8), None, fx=scale, fy=scale,
+                       interpolation=cv2.INTER_NEAREST).astype(bool)
+        img[m] = 0.45 * img[m] + 0.55 * TARGET_RED
     img = img.astype(np.uint8)
     for i, (x, y, th) in enumerate(pushes, 1):
         draw_push(img, space, x, y, th, push_distance_m, BLUE, scale)

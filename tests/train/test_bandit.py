@@ -253,3 +253,16 @@ def test_a_hidden_target_has_no_episode(bsim):
     _lone_cube(bsim)
     env = _env(bsim, NeverGrasp(bsim.space, 0.0))
     assert env.episode_for(99) is None  # no such object in view: nothing to push for
+
+
+def test_episode_picture_highlights_nothing_when_the_target_has_no_mask():
+    from epg.report.episodes import episode_picture
+
+    space = ActionSpace(image_size=32, workspace_m=0.4)
+    height = np.zeros((32, 32), np.float32)
+    labels = np.zeros((32, 32), np.int64)
+    gone = episode_picture(space, height, labels, 0, [], 0.1, scale=1)
+    assert (gone[..., 0] == gone[..., 1]).all()  # grey table, no red tint
+    labels[5:9, 5:9] = 1
+    shown = episode_picture(space, height, labels, 1, [], 0.1, scale=1)
+    assert shown[6, 6, 0] > shown[6, 6, 1] + 50
