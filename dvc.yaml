@@ -184,6 +184,161 @@ stages:
       - reports/train_push/curve.csv:
           cache: false
 
+  evaluate_goal:
+    cmd: python -m pipeline.evaluate --task goal --out reports/evaluate/goal
+    deps:
+      - pipeline/evaluate.py
+      - pipeline/params.py
+      - pipeline/common.py
+      - epg/settings.py
+      - data/models/graspnet.pt
+      - data/models/criticnet_finetuned.pt
+      - data/models/pushnet.pt
+      - epg/sim
+      - epg/models
+      - epg/policy
+      - epg/evaluation
+      - epg/action_space.py
+      - epg/gripper_geometry.py
+      - epg/train/push_settings.py
+      - epg/train/settings.py
+      - epg/report/draw.py
+      - epg/report/episodes.py
+      - epg/devices.py
+      - epg/tracking.py
+    params:  # evaluate.workers is left out: the results do not depend on it
+      - sim
+      - train_critic.crop_px
+      - push.max
+      - push.tau
+      - push.reach_m
+      - evaluate.object_counts
+      - evaluate.seeds
+      - evaluate.targets_per_seed
+      - evaluate.masks
+      - evaluate.objects
+      - evaluate.pictures
+      - evaluate.seed
+    outs:
+      - reports/evaluate/goal/results.json:
+          cache: false
+      - reports/evaluate/goal/table.csv:
+          cache: false
+      - reports/evaluate/goal/pictures:
+          cache: false
+    metrics:
+      - reports/evaluate/goal/metrics.json:
+          cache: false
+
+  evaluate_clearing:
+    cmd: python -m pipeline.evaluate --task clearing --out reports/evaluate/clearing
+    deps:
+      - pipeline/evaluate.py
+      - pipeline/params.py
+      - pipeline/common.py
+      - epg/settings.py
+      - data/models/graspnet.pt
+      - data/models/criticnet_finetuned.pt
+      - data/models/pushnet.pt
+      - epg/sim
+      - epg/models
+      - epg/policy
+      - epg/evaluation
+      - epg/action_space.py
+      - epg/gripper_geometry.py
+      - epg/train/push_settings.py
+      - epg/train/settings.py
+      - epg/report/draw.py
+      - epg/report/episodes.py
+      - epg/devices.py
+      - epg/tracking.py
+    params:  # evaluate.workers is left out: the results do not depend on it
+      - sim
+      - train_critic.crop_px
+      - push.max
+      - push.tau
+      - push.reach_m
+      - evaluate.object_counts
+      - evaluate.seeds
+      - evaluate.targets_per_seed
+      - evaluate.masks
+      - evaluate.objects
+      - evaluate.clearing_max_failures
+      - evaluate.clearing_actions_per_object
+      - evaluate.seed
+    outs:
+      - reports/evaluate/clearing/results.json:
+          cache: false
+      - reports/evaluate/clearing/table.csv:
+          cache: false
+      - reports/evaluate/clearing/pictures:
+          cache: false
+    metrics:
+      - reports/evaluate/clearing/metrics.json:
+          cache: false
+
+  evaluate_constrained:
+    cmd: python -m pipeline.evaluate --task constrained --out reports/evaluate/constrained
+    deps:
+      - pipeline/evaluate.py
+      - pipeline/params.py
+      - pipeline/common.py
+      - epg/settings.py
+      - data/models/graspnet.pt
+      - data/models/criticnet_finetuned.pt
+      - data/models/pushnet.pt
+      - epg/sim
+      - epg/models
+      - epg/policy
+      - epg/evaluation
+      - epg/action_space.py
+      - epg/gripper_geometry.py
+      - epg/train/push_settings.py
+      - epg/train/settings.py
+      - epg/report/draw.py
+      - epg/report/episodes.py
+      - epg/devices.py
+      - epg/tracking.py
+    params:  # evaluate.workers is left out: the results do not depend on it
+      - sim
+      - train_critic.crop_px
+      - push.max
+      - push.tau
+      - push.reach_m
+      - evaluate.masks
+      - evaluate.constrained_cases
+      - evaluate.constrained_iterations
+      - evaluate.pictures
+    outs:
+      - reports/evaluate/constrained/results.json:
+          cache: false
+      - reports/evaluate/constrained/table.csv:
+          cache: false
+      - reports/evaluate/constrained/pictures:
+          cache: false
+    metrics:
+      - reports/evaluate/constrained/metrics.json:
+          cache: false
+
+  report:
+    cmd: python -m pipeline.report --reports reports
+    deps:
+      - pipeline/report.py
+      - pipeline/common.py
+      - epg/report/evaluation.py
+      - reports/evaluate/goal/results.json
+      - reports/evaluate/clearing/results.json
+      - reports/evaluate/constrained/results.json
+      - reports/collect/metrics.json
+      - reports/train_grasp/metrics.json
+      - reports/train_critic/metrics.json
+      - reports/train_push/metrics.json
+    outs:
+      - reports/README.md:
+          cache: false
+      - reports/figures:
+          cache: false
+
 plots:
   - GraspNet learning curve:
       x: step
@@ -197,3 +352,8 @@ plots:
       x: step
       y:
         reports/train_push/curve.csv: [reward, success_after, push_loss, critic_mse]
+  - Push gain (GSR with pushes minus without, points):
+      template: bar_horizontal
+      x: gain
+      y:
+        reports/figures/push_gain.csv: objects

@@ -127,4 +127,31 @@ push:
   accelerator: auto
   seed: 0
   threads: 2
+evaluate:
+  object_counts:
+  - 10
+  - 15
+  - 20
+  - 25
+  seeds: 1
+  targets_per_seed: 40
+  masks:
+  - sim
+  - depth
+  objects: test
+  clearing_max_failures: 5
+  clearing_actions_per_object: 3
+  constrained_cases:
+  - 1
+  - 2
+  - 3
+  - 4
+  - 5
+  - 6
+  - 7
+  - 8
+  constrained_iterations: 10
+  pictures: 4
+  workers: 0
+  seed: 0
 profile: default

@@ -22,24 +22,32 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
         "train_critic": {"epochs": 1, "steps_per_epoch": 2, "batch_size": 4, "crop_px": 16, "val_fraction": 0.34},
         "push": {"steps": 3, "epsilon_decay_steps": 2, "min_objects": 3, "max_objects": 4, "eval_targets": 1,
                  "eval_objects": [4], "batch_size": 2, "critic_batch_size": 2},
+        "evaluate": {"object_counts": [4], "seeds": 1, "targets_per_seed": 4, "constrained_cases": [1],
+                     "constrained_iterations": 1, "pictures": 1, "workers": 1},
     }
     pfile = tmp_path / "params.yaml"
     pfile.write_text(yaml.safe_dump(params))
     store = tmp_path / "grasps.zarr"
+    reports = tmp_path / "reports"
 
     def run(*args):
         r = subprocess.run([sys.executable, "-m", *args, "--params", str(pfile), "--no-mlflow"], cwd=ROOT,
                            capture_output=True, text=True)
         assert r.returncode == 0, r.stderr[-3000:]
 
-    run("pipeline.collect", "--out", str(store), "--report", str(tmp_path / "c"))
+    run("pipeline.collect", "--out", str(store), "--report", str(reports / "collect"))
     run("pipeline.train_grasp", "--store", str(store), "--out", str(tmp_path / "g.pt"), "--reports",
-        str(tmp_path / "g"))
+        str(reports / "train_grasp"))
     run("pipeline.train_critic", "--store", str(store), "--out", str(tmp_path / "c.pt"), "--reports",
-        str(tmp_path / "cr"))
+        str(reports / "train_critic"))
 
     run("pipeline.train_push", "--graspnet", str(tmp_path / "g.pt"), "--criticnet", str(tmp_path / "c.pt"),
-        "--out", str(tmp_path / "p.pt"), "--critic-out", str(tmp_path / "cf.pt"), "--reports", str(tmp_path / "p"))
+        "--out", str(tmp_path / "p.pt"), "--critic-out", str(tmp_path / "cf.pt"), "--reports",
+        str(reports / "train_push"))
+    for task in ("goal", "clearing", "constrained"):
+        run("pipeline.evaluate", "--task", task, "--graspnet", str(tmp_path / "g.pt"), "--criticnet",
+            str(tmp_path / "cf.pt"), "--pushnet", str(tmp_path / "p.pt"), "--out", str(reports / "evaluate" / task))
+    run("pipeline.report", "--reports", str(reports))
 
     # push.max = 0 (never push): the stage still writes its outputs, trains nothing, and only "none" is compared
     params["push"]["max"] = 0
@@ -49,24 +57,36 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
     never = json.loads((tmp_path / "p0/metrics.json").read_text())
     assert never["steps"] == 0 and "eval_success_pushnet" not in never and (tmp_path / "p0.pt").exists()
 
-    collect = json.loads((tmp_path / "c/metrics.json").read_text())
+    collect = json.loads((reports / "collect/metrics.json").read_text())
     assert collect["labels"] > 0 and 0 <= collect["positive_rate"] <= 1
-    assert (tmp_path / "c/README.md").read_text().count("![](") >= 1
-    grasp = json.loads((tmp_path / "g/metrics.json").read_text())
+    assert (reports / "collect/README.md").read_text().count("![](") >= 1
+    grasp = json.loads((reports / "train_grasp/metrics.json").read_text())
     assert grasp["epochs_done"] == 2 and 0 <= grasp["gsr"] <= 1 and np.isfinite(grasp["val_bce"])
-    curve = (tmp_path / "g/curve.csv").read_text().splitlines()
+    curve = (reports / "train_grasp/curve.csv").read_text().splitlines()
     assert curve[0].startswith("epoch,step,train_loss") and len(curve) == 3
-    assert (tmp_path / "g/curve.png").stat().st_size > 1000 and (tmp_path / "cr/calibration.png").exists()
-    critic = json.loads((tmp_path / "cr/metrics.json").read_text())
+    assert (reports / "train_grasp/curve.png").stat().st_size > 1000
+    assert (reports / "train_critic/calibration.png").exists()
+    critic = json.loads((reports / "train_critic/metrics.json").read_text())
     assert np.isfinite(critic["val_mse"]) and critic["epochs_done"] == 1
 
     from epg.models.checkpoint import load_checkpoint
 
-    push = json.loads((tmp_path / "p/metrics.json").read_text())
+    push = json.loads((reports / "train_push/metrics.json").read_text())
     assert push["steps"] == 3 and push["eval_targets"] == 1 and push["steps_per_s"] > 0
-    assert len((tmp_path / "p/curve.csv").read_text().splitlines()) == 4 and (tmp_path / "p/curve.png").exists()
-    gain = json.loads((tmp_path / "p/push_gain.json").read_text())
+    assert len((reports / "train_push/curve.csv").read_text().splitlines()) == 4
+    assert (reports / "train_push/curve.png").exists()
+    gain = json.loads((reports / "train_push/push_gain.json").read_text())
     assert gain["none"]["successes"] == 0 and set(gain) >= {"random", "pushnet", "episodes"}
+    goal = json.loads((reports / "evaluate/goal/results.json").read_text())
+    assert set(goal["summary"]) == {"epg", "epg_no_push", "epg_depth"} and "4" in goal["push_gain"]
+    assert json.loads((reports / "evaluate/goal/metrics.json").read_text())["epg"]["4"]["gsr"] is not None
+    constrained = json.loads((reports / "evaluate/constrained/metrics.json").read_text())
+    assert constrained["epg_no_push"]["total"] == 0  # nothing is grasped there without a push
+    report = (reports / "README.md").read_text()
+    for heading in ("Table I", "Table II", "Table III", "Push gain", "paper: Wang et al. 2022", "ours: EPG"):
+        assert heading in report, heading
+    assert (reports / "figures/push_gain.png").stat().st_size > 1000
+    assert list((reports / "evaluate/goal/pictures").glob("epg_*.png"))
     for ckpt, kind in (("g.pt", "graspnet"), ("c.pt", "criticnet"), ("p.pt", "pushnet"), ("cf.pt", "criticnet")):
         net, settings = load_checkpoint(tmp_path / ckpt)
         assert net.kind == kind and settings.image_size == 32

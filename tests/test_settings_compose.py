@@ -25,6 +25,7 @@ def test_committed_params_yaml_is_the_default_composition():
 @pytest.mark.parametrize("profile", ["default", "smoke", "paper"])
 def test_every_profile_builds_every_section(tmp_path, profile):
     from epg.data.collect import CollectSettings
+    from epg.evaluation.settings import EvalSettings
     from epg.sim.config import SimSettings
     from epg.train.settings import TrainSettings
 
@@ -35,6 +36,7 @@ def test_every_profile_builds_every_section(tmp_path, profile):
     sim = section(p, "sim", SimSettings)
     model = model_settings(p, sim.image_size)
     section(p, "collect", CollectSettings)
+    section(p, "evaluate", EvalSettings)
     for name in ("train_grasp", "train_critic"):
         t = section(p, name, TrainSettings)
         assert t.crop_px % model.spatial_divisor == 0 and sim.image_size % model.spatial_divisor == 0
@@ -104,6 +106,9 @@ def test_dvc_exp_run_applies_an_explicit_override_after_the_profile(tmp_path):
     assert seen["push"]["max"] == 3 and seen["push"]["steps"] == 2000
 
 
+EVALUATE = {"evaluate_goal", "evaluate_clearing", "evaluate_constrained"}
+
+
 def _param_changes(repo: Path) -> dict:
     r = subprocess.run([*DVC, "status", "--json"], cwd=repo, capture_output=True, text=True, check=True)
     out = {}
@@ -118,9 +123,13 @@ def _param_changes(repo: Path) -> dict:
                                          (("train_grasp", "epochs"), {"train_grasp"}),
                                          (("model", "equivariant"), {"train_grasp", "train_critic", "train_push"}),
                                          (("sim", "image_size"), {"collect", "train_grasp", "train_critic",
-                                                                  "train_push"}),
-                                         (("push", "max"), {"train_push"}),
-                                         (("train_critic", "crop_px"), {"train_critic", "train_push"}),
+                                                                  "train_push"} | EVALUATE),
+                                         (("push", "max"), {"train_push"} | EVALUATE),
+                                         (("push", "tau"), EVALUATE),
+                                         (("train_critic", "crop_px"), {"train_critic", "train_push"} | EVALUATE),
+                                         (("evaluate", "constrained_iterations"), {"evaluate_constrained"}),
+                                         (("evaluate", "clearing_max_failures"), {"evaluate_clearing"}),
+                                         (("evaluate", "workers"), set()),
                                          (("collect", "workers"), {"collect"})])
 def test_a_stage_depends_only_on_the_keys_it_reads(tmp_path, key, reruns):
     repo = _repo_copy(tmp_path)
@@ -130,7 +139,7 @@ def test_a_stage_depends_only_on_the_keys_it_reads(tmp_path, key, reruns):
     params[key[0]][key[1]] = (not value) if isinstance(value, bool) else value * 2 + 1
     # neither the name of the size nor a section no stage reads may rerun anything by itself
     params["profile"] = "renamed"
-    params.setdefault("evaluate", {})["rounds"] = 7
+    params["not_a_section"] = {"rounds": 7}
     (repo / "params.yaml").write_text(yaml.safe_dump(params))
     after = _param_changes(repo)
     changed = {s for s in set(before) | set(after) if before.get(s) != after.get(s)}
@@ -141,6 +150,7 @@ def test_config_lists_every_setting_so_that_a_plain_dash_s_can_set_it():
     import dataclasses
 
     from epg.data.collect import CollectSettings
+    from epg.evaluation.settings import EvalSettings
     from epg.models.configuration import ModelSettings
     from epg.sim.config import SimSettings
     from epg.train.push_settings import PushSettings
@@ -148,7 +158,7 @@ def test_config_lists_every_setting_so_that_a_plain_dash_s_can_set_it():
 
     cfg = yaml.safe_load(compose([]))
     classes = {"sim": SimSettings, "collect": CollectSettings, "model": ModelSettings, "train_grasp": TrainSettings,
-               "train_critic": TrainSettings, "push": PushSettings}
+               "train_critic": TrainSettings, "push": PushSettings, "evaluate": EvalSettings}
     for name, cls in classes.items():
         fields = {f.name for f in dataclasses.fields(cls)} - ({"image_size"} if name == "model" else set())
         assert set(cfg[name]) == fields, name

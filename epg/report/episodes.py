@@ -32,3 +32,21 @@ def episode_picture(space: ActionSpace, height_m: np.ndarray, labels: np.ndarray
     if title:
         cv2.putText(img, title, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 255), 1, cv2.LINE_AA)
     return img
+
+
+def episode_pair(space: ActionSpace, start: tuple, pushes: list[tuple[float, float, float]], end: tuple,
+                 grasp: tuple[float, float, float] | None, success: bool, push_distance_m: float,
+                 title: str) -> np.ndarray:
+    """Before (the target highlighted, the numbered pushes) and after (the grasp rectangle with its fingers,
+    green when it lifted the target), side by side. ``start``/``end``: (height, labels, target id)."""
+    from types import SimpleNamespace
+
+    height, labels, target = start
+    before = episode_picture(space, height, labels, target, pushes, push_distance_m,
+                             title=f"{title}: {len(pushes)} push{'es' if len(pushes) != 1 else ''}")
+    height_after, labels_after, target_after = end
+    g = SimpleNamespace(x=grasp[0], y=grasp[1], theta=grasp[2]) if grasp is not None else None
+    outcome = "target lost" if grasp is None else "grasp " + ("succeeds" if success else "fails")
+    after = episode_picture(space, height_after, labels_after, target_after, [], push_distance_m, g, success,
+                            title=outcome)
+    return np.concatenate([before, np.full((before.shape[0], 6, 3), 255, np.uint8), after], axis=1)

@@ -17,6 +17,7 @@ from epg.sim.objects import ObjectSpec, objects_of, spawn
 
 WALL_HEIGHT_M = 0.3
 REST_TRIES = 8  # speed phase + rest check, repeated while the check sees motion
+PRIMITIVE_FAMILIES = ("box", "cylinder", "prism")
 MAX_REDRAWS = 4  # new drops of a pile that will not come to rest
 REST_END_LIN_M_S, REST_END_ANG_RAD_S = 0.002, 0.05  # speeds at the end of a rest check that still count as rest
 
@@ -100,7 +101,8 @@ class PushGraspSim(SimActions):
         return walls
 
     def reset_scene(self, n_objects: int, seed: int, split: str = "train") -> None:
-        """A dense pile of ``n_objects`` objects of the given split, dropped and settled; same seed, same scene.
+        """A dense pile of ``n_objects`` objects of the given split ("train", "test" or a folder of the user's
+        objects, see ``objects_of``), dropped and settled; same seed, same scene.
 
         A pile that is still creeping after the rest checks of ``settle`` is dropped again from a seed derived
         from ``seed`` (deterministic; about 1 scene in 30 at 5-25 objects), so that every scene handed out is
@@ -118,12 +120,14 @@ class PushGraspSim(SimActions):
 
     def _drop_pile(self, n_objects: int, rng: np.random.Generator, split: str) -> None:
         self._reset_world()
-        prims = [s for s in objects_of(split) if s.family != "urdf"]
-        urdfs = objects_of(split, "urdf")
+        pool = objects_of(split)  # "train", "test", or a folder of the user's objects
+        prims = [s for s in pool if s.family in PRIMITIVE_FAMILIES]
+        urdfs = [s for s in pool if s.family not in PRIMITIVE_FAMILIES]  # shipped meshes, or the user's
         walls = self._walls()  # temporary: keep the pile inside the workspace while it settles
         r = min(0.13, 0.03 + 0.005 * n_objects)  # drop region half-size: denser piles for more objects
         for k in range(n_objects):
-            if rng.random() < self.s.primitive_fraction:
+            draw_primitive = rng.random() < self.s.primitive_fraction  # drawn for every object: same stream
+            if (draw_primitive and prims) or not urdfs:
                 spec = prims[rng.integers(len(prims))]
                 yaw = rng.uniform(0, 2 * np.pi)
                 roll = np.pi / 2 if spec.family == "cylinder" and rng.random() < 0.5 else 0.0

@@ -3,6 +3,10 @@
 The paper trains and tests on the object sets of its reference work (3DNet / GraspNet-1B meshes); none of them can
 be installed here, so this library is built from what pybullet ships. The split is fixed and by object: in every
 family, every fifth object (index % 5 == 0) is a test object and never appears in training data.
+
+Users' own objects: ``objects_of("<folder>")`` (setting ``evaluate.objects``) reads every .obj / .stl mesh and
+every .urdf in a folder and scales each by the same rule as the shipped meshes (``scale_for_extents``). Meshes
+become single rigid bodies whose collision shape is the mesh's convex hull (PyBullet's rule for moving meshes).
 """
 
 from __future__ import annotations
@@ -32,10 +36,12 @@ class ObjectSpec:
     prism (triangle side, height); empty for random_urdfs."""
 
     name: str
-    family: str  # "urdf", "box", "cylinder", "prism"
-    split: str  # "train" or "test"
+    family: str  # "urdf", "box", "cylinder", "prism"; users' objects: "mesh", "user_urdf"
+    split: str  # "train" or "test", or the users' folder
     dims_m: tuple[float, ...] = ()
     mass_kg: float = 0.1
+    path: str = ""  # users' objects: the mesh or URDF file
+    scale: float = 1.0  # users' objects: the scaling that gives the library size
 
 
 def _split(index: int) -> str:
@@ -68,9 +74,91 @@ def catalog() -> tuple[ObjectSpec, ...]:
 
 
 def objects_of(split: str, family: str | None = None) -> list[ObjectSpec]:
+    """The library's "train", "test" or "all" objects, or the objects in a users' folder (any other string)."""
     if split not in ("train", "test", "all"):
-        raise ValueError(f"object split must be 'train', 'test' or 'all', got {split!r}")
+        if not Path(split).is_dir():
+            raise ValueError(f"object split must be 'train', 'test', 'all' or a folder of meshes/URDFs, got {split!r}")
+        return [s for s in folder_objects(split) if family is None or s.family == family]
     return [s for s in catalog() if (split == "all" or s.split == split) and (family is None or s.family == family)]
+
+
+MESH_SUFFIXES = (".obj", ".stl")
+
+
+def scale_for_extents(extents_m) -> float:
+    """The library's size rule: scale so that the middle extent is TARGET_MIDDLE_EXTENT_M and the longest at most
+    MAX_EXTENT_M (inf for a flat sheet, whose middle extent is 0)."""
+    ext = np.sort(np.asarray(extents_m, dtype=float))
+    if ext[1] <= 0:
+        return float("inf")
+    return float(min(TARGET_MIDDLE_EXTENT_M / ext[1], MAX_EXTENT_M / ext[2]))
+
+
+def mesh_vertices(path: str | Path) -> np.ndarray:
+    """(N, 3) vertices of an .obj or .stl (ASCII or binary) file, in the file's units."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".obj":
+        rows = [line.split()[1:4] for line in path.read_text(errors="replace").splitlines() if line.startswith("v ")]
+        verts = np.array(rows, dtype=float).reshape(-1, 3)
+    elif suffix == ".stl":
+        raw = path.read_bytes()
+        if raw[:5].lower() == b"solid" and b"vertex" in raw[:2000]:
+            rows = [line.split()[1:4] for line in raw.decode(errors="replace").splitlines()
+                    if line.strip().startswith("vertex")]
+            verts = np.array(rows, dtype=float).reshape(-1, 3)
+        else:
+            n = int(np.frombuffer(raw[80:84], dtype="<u4")[0])
+            if len(raw) < 84 + 50 * n:
+                raise ValueError(f"{path}: a binary STL of {n} triangles needs {84 + 50 * n} bytes, has {len(raw)}")
+            tri = np.frombuffer(raw[84:84 + 50 * n], dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)),
+                                                                      ("a", "<u2")]))
+            verts = tri["v"].reshape(-1, 3).astype(float)
+    else:
+        raise ValueError(f"{path}: not a mesh this library reads ({', '.join(MESH_SUFFIXES)})")
+    if len(verts) < 4:
+        raise ValueError(f"{path}: has {len(verts)} vertices; an object needs a solid mesh")
+    return verts
+
+
+def _urdf_mesh(urdf: Path) -> tuple[Path, float]:
+    """The (first) mesh of a URDF and its scale attribute (1 if none)."""
+    text = urdf.read_text(errors="replace")
+    m = re.search(r'filename="([^"]+)"', text)
+    if m is None:
+        raise ValueError(f"{urdf}: has no mesh (<mesh filename=...>); only mesh URDFs are read, as in the library")
+    scale = re.search(r'<mesh[^>]*scale="([0-9.eE+-]+)', text)
+    return urdf.parent / m.group(1).replace("package://", ""), float(scale.group(1)) if scale else 1.0
+
+
+@functools.lru_cache(maxsize=8)
+def folder_objects(folder: str) -> tuple[ObjectSpec, ...]:
+    """A users' object set: every .obj/.stl mesh and .urdf directly in ``folder`` (sorted by name), scaled by the
+    library's rule; a URDF's own meshes are not listed twice. Errors name the file that cannot be used."""
+    root = Path(folder)
+    files = sorted(f for f in root.iterdir() if f.suffix.lower() in (*MESH_SUFFIXES, ".urdf"))
+    used_by_urdf = set()
+    for f in files:
+        if f.suffix.lower() == ".urdf":
+            used_by_urdf.add(_urdf_mesh(f)[0].resolve())
+    specs = []
+    for f in files:
+        if f.suffix.lower() == ".urdf":
+            mesh, mesh_scale = _urdf_mesh(f)
+            if not mesh.exists():
+                raise ValueError(f"{f}: its mesh {mesh} does not exist")
+            family, ext = "user_urdf", np.ptp(mesh_vertices(mesh) * mesh_scale, axis=0)
+        elif f.resolve() in used_by_urdf:
+            continue
+        else:
+            family, ext = "mesh", np.ptp(mesh_vertices(f), axis=0)
+        scale = scale_for_extents(ext)
+        if not np.isfinite(scale) or ext.min() <= 1e-6 * ext.max():
+            raise ValueError(f"{f}: flat (extents {np.round(ext, 6).tolist()}); a sheet is not a solid object")
+        specs.append(ObjectSpec(f.stem, family, str(root), (), 0.1, str(f.resolve()), scale))
+    if not specs:
+        raise ValueError(f"{folder}: no .obj, .stl or .urdf files in this folder")
+    return tuple(specs)
 
 
 def spec_by_name(name: str) -> ObjectSpec:
@@ -94,10 +182,7 @@ def urdf_scale(name: str) -> float:
     mesh_file = urdf.parent / re.search(r'filename="([^"]+)"', text).group(1)
     verts = np.array([line.split()[1:4] for line in mesh_file.read_text().splitlines() if line.startswith("v ")],
                      dtype=float) * mesh_scale
-    ext = np.sort(verts.max(0) - verts.min(0))
-    if ext[1] <= 0:
-        return float("inf")
-    return float(min(TARGET_MIDDLE_EXTENT_M / ext[1], MAX_EXTENT_M / ext[2]))
+    return scale_for_extents(verts.max(0) - verts.min(0))
 
 
 def _prism_vertices(side: float, height: float) -> list[list[float]]:
@@ -108,6 +193,8 @@ def _prism_vertices(side: float, height: float) -> list[list[float]]:
 
 def spawn(client: int, spec: ObjectSpec, position, orientation, color=None) -> int:
     """Create one object in the given PyBullet client; returns its body id."""
+    if spec.family in ("mesh", "user_urdf"):
+        return _spawn_user(client, spec, position, orientation, color)
     if spec.family == "urdf":
         # maximal coordinates: single rigid bodies, which Bullet can put to sleep (5x cheaper steps in a pile)
         body = p.loadURDF(str(_urdf_path(spec.name)), position, orientation, globalScaling=urdf_scale(spec.name),
@@ -135,3 +222,24 @@ def spawn(client: int, spec: ObjectSpec, position, orientation, color=None) -> i
         raise ValueError(f"unknown object family {spec.family!r} for {spec.name}")
     return p.createMultiBody(spec.mass_kg, col, vis, position, orientation, useMaximalCoordinates=True,
                              physicsClientId=client)
+
+
+def _spawn_user(client: int, spec: ObjectSpec, position, orientation, color=None) -> int:
+    if spec.family == "user_urdf":
+        body = p.loadURDF(spec.path, position, orientation, globalScaling=spec.scale, useMaximalCoordinates=True,
+                          physicsClientId=client)
+        p.changeDynamics(body, -1, mass=spec.mass_kg, physicsClientId=client)
+    else:
+        scale = [spec.scale] * 3
+        col = p.createCollisionShape(p.GEOM_MESH, fileName=spec.path, meshScale=scale, physicsClientId=client)
+        # a fixed colour per object name (no draw from the scene's random stream)
+        tint = np.random.default_rng(sum(spec.name.encode())).uniform(0.2, 0.9, 3)
+        vis = p.createVisualShape(p.GEOM_MESH, fileName=spec.path, meshScale=scale,
+                                  rgbaColor=[*tint, 1.0] if color is None else color, physicsClientId=client)
+        if col < 0:
+            raise ValueError(f"{spec.path}: PyBullet could not build a collision shape from this mesh")
+        body = p.createMultiBody(spec.mass_kg, col, vis, position, orientation, useMaximalCoordinates=True,
+                                 physicsClientId=client)
+    if color is not None and spec.family == "user_urdf":
+        p.changeVisualShape(body, -1, rgbaColor=color, physicsClientId=client)
+    return body

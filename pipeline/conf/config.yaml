@@ -126,3 +126,18 @@ push:                      # step 2 (train_push) and the decision rule (evaluati
   # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
   threads: 2
 
+
+evaluate:                  # the paper's simulated tasks (Tables I-III) with the trained policy; push.tau, push.max
+                           # and push.reach_m come from the push section
+  object_counts: [10, 15, 20, 25]
+  seeds: 2                 # paper: 4
+  targets_per_seed: 50     # rounds per seed = round(50 / objects), at least 1 (paper: 300)
+  masks: [sim, depth]      # the goal task's mask sources: exact (main row), and the depth-only segmenter row
+  objects: test            # test, train, or a folder of your own meshes (.obj/.stl) or URDFs
+  clearing_max_failures: 5
+  clearing_actions_per_object: 3
+  constrained_cases: [1, 2, 3, 4, 5, 6, 7, 8]
+  constrained_iterations: 10
+  pictures: 4
+  workers: 0               # 0 = all cores; the results do not depend on it
+  seed: 0

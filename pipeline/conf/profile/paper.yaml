@@ -28,3 +28,6 @@ push:
   eval_targets: 300
   eval_objects: [10, 15, 20, 25]
   threads: 16
+evaluate:
+  seeds: 4               # paper: 4 seeds x round(300 / objects) rounds per object count
+  targets_per_seed: 300

@@ -27,3 +27,9 @@ push:
   max_objects: 6
   eval_targets: 2
   eval_objects: [6]
+evaluate:
+  object_counts: [5]
+  targets_per_seed: 5    # one round of 5 objects
+  constrained_cases: [1, 4]
+  constrained_iterations: 1
+  pictures: 1

@@ -1,0 +1,224 @@
+"""Run the trained EPG policy on one scene of your own: a top-down depth image and a target.
+
+    python -m epg.act --depth scene.npy --pixel-size-m 0.002 --labels labels.png --target 3
+    python -m epg.act --depth scene.png --pixel-size-m 0.002 --segment --target 2 --picture action.png
+
+Input:
+- ``--depth``: a top-down depth image, ``.npy`` in metres or a 16-bit ``.png`` in millimetres (0 = no reading),
+  seen straight down on the table (``--height`` if the array already holds heights above the table, metres);
+- ``--pixel-size-m``: its pixel size on the table plane; the image is resampled to the nets' pixel size (the
+  simulator's, ``sim.workspace_m / sim.image_size``) and a window of the nets' size centred on the target is taken;
+- masks: ``--labels`` (an integer image of the same shape, ``.png`` or ``.npy``: 0 = table, k = object k), or
+  ``--segment`` (the depth-only segmenter of ``epg.sim.masks``); ``--target``: the target's id in them.
+
+Output: the chosen action as JSON on stdout (action "grasp" or "push"; the pixel (row, col) in your image; x, y in
+metres from your image's centre, x to the right and y up; theta in radians counter-clockwise from +x: the jaws'
+closing axis for a grasp, the direction of motion for a push; CriticNet's score of the best grasp), and with
+``--picture`` a drawing of it. ``--pushes-done`` says how many pushes this target has had (the rule grasps once it
+reaches ``push.max``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+DEFAULT_MODELS = {"graspnet": "data/models/graspnet.pt", "criticnet": "data/models/criticnet_finetuned.pt",
+                  "pushnet": "data/models/pushnet.pt"}
+
+
+class InputError(ValueError):
+    """A user's input that cannot be used; the message says which file or option and why."""
+
+
+def read_depth(path: str | Path, is_height: bool = False) -> np.ndarray:
+    """(H, W) float32 metres from a .npy (metres) or a 16-bit .png (millimetres); NaN where there is no reading."""
+    import cv2
+
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"--depth {path}: no such file")
+    if path.suffix.lower() == ".npy":
+        d = np.load(path).astype(np.float64)
+        if d.ndim == 3 and d.shape[-1] == 1:
+            d = d[..., 0]
+        if d.ndim != 2:
+            raise InputError(f"--depth {path}: expected a 2-D image (H, W), got shape {d.shape}")
+        finite = d[np.isfinite(d)]
+        if not len(finite):
+            raise InputError(f"--depth {path}: no finite values")
+        if np.median(np.abs(finite)) > 20:
+            raise InputError(f"--depth {path}: median {np.median(finite):.1f}: this looks like millimetres; a .npy "
+                             f"depth image must be in metres (divide by 1000)")
+    elif path.suffix.lower() == ".png":
+        raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if raw is None:
+            raise InputError(f"--depth {path}: not a readable PNG")
+        if raw.dtype != np.uint16 or raw.ndim != 2:
+            raise InputError(f"--depth {path}: a depth PNG must be single-channel 16-bit in millimetres; got "
+                             f"{raw.dtype} with shape {raw.shape}")
+        d = raw.astype(np.float64) / 1000.0
+        d[raw == 0] = np.nan
+    else:
+        raise InputError(f"--depth {path}: use a .npy (metres) or a 16-bit .png (millimetres)")
+    if is_height and np.nanmin(d) < -0.01:
+        raise InputError(f"--depth {path}: --height given but the image has values down to {np.nanmin(d):.3f} m")
+    return d.astype(np.float32)
+
+
+def read_labels(path: str | Path, shape: tuple[int, int]) -> np.ndarray:
+    import cv2
+
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"--labels {path}: no such file")
+    lab = np.load(path) if path.suffix.lower() == ".npy" else cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if lab is None:
+        raise InputError(f"--labels {path}: not a readable image")
+    if lab.ndim != 2:
+        raise InputError(f"--labels {path}: expected a 2-D integer image, got shape {lab.shape}")
+    if lab.shape != shape:
+        raise InputError(f"--labels {path}: shape {lab.shape} differs from the depth image's {shape}")
+    if not np.issubdtype(lab.dtype, np.integer):
+        raise InputError(f"--labels {path}: expected integer ids, got {lab.dtype}")
+    if lab.max() > 255 or lab.min() < 0:
+        raise InputError(f"--labels {path}: ids must be in 0..255 (got {lab.min()}..{lab.max()})")
+    return lab.astype(np.uint8)
+
+
+def to_height(depth: np.ndarray, table_depth_m: float | None) -> tuple[np.ndarray, float]:
+    """Height above the table (metres) from depth; the table is at ``table_depth_m`` (default: the 95th
+    percentile of the readings: the table is the farthest large surface). Missing readings become table."""
+    table = float(np.nanpercentile(depth, 95)) if table_depth_m is None else float(table_depth_m)
+    h = np.nan_to_num(table - depth, nan=0.0)
+    return np.clip(h, 0.0, None).astype(np.float32), table
+
+
+class Window:
+    """The map between the user's image and the nets' ``size x size`` window (resampled by ``f`` and offset)."""
+
+    def __init__(self, shape: tuple[int, int], f: float, size: int, centre_rc: tuple[float, float]):
+        self.f, self.size = f, size
+        self.rs, self.cs = max(1, round(shape[0] * f)), max(1, round(shape[1] * f))
+        r0 = int(round(centre_rc[0] * f - size / 2))
+        c0 = int(round(centre_rc[1] * f - size / 2))
+        self.r0 = min(max(r0, min(0, self.rs - size)), max(0, self.rs - size)) if self.rs > size else \
+            -((size - self.rs) // 2)
+        self.c0 = min(max(c0, min(0, self.cs - size)), max(0, self.cs - size)) if self.cs > size else \
+            -((size - self.cs) // 2)
+
+    def apply(self, img: np.ndarray, nearest: bool) -> np.ndarray:
+        import cv2
+
+        res = cv2.resize(img, (self.cs, self.rs), interpolation=cv2.INTER_NEAREST if nearest else cv2.INTER_AREA)
+        out = np.zeros((self.size, self.size), img.dtype)
+        sr0, sc0 = max(self.r0, 0), max(self.c0, 0)
+        sr1, sc1 = min(self.r0 + self.size, self.rs), min(self.c0 + self.size, self.cs)
+        out[sr0 - self.r0:sr1 - self.r0, sc0 - self.c0:sc1 - self.c0] = res[sr0:sr1, sc0:sc1]
+        return out
+
+    def to_user(self, row: float, col: float) -> tuple[float, float]:
+        """A window pixel's centre in the user's image (fractional row, col of the pixel grid)."""
+        return (row + self.r0 + 0.5) / self.f - 0.5, (col + self.c0 + 0.5) / self.f - 0.5
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--depth", required=True)
+    ap.add_argument("--pixel-size-m", type=float, required=True, help="pixel size on the table plane, metres")
+    ap.add_argument("--target", type=int, required=True, help="the target's id in the label image")
+    masks = ap.add_mutually_exclusive_group(required=True)
+    masks.add_argument("--labels", help="label image (.png/.npy), 0 = table")
+    masks.add_argument("--segment", action="store_true", help="segment with the depth-only segmenter")
+    ap.add_argument("--height", action="store_true", help="--depth already holds heights above the table, metres")
+    ap.add_argument("--table-depth-m", type=float, default=None, help="depth of the table (default: estimated)")
+    ap.add_argument("--pushes-done", type=int, default=0)
+    ap.add_argument("--params", default="params.yaml", help="settings (push.tau, push.max, sim sizes)")
+    for name, default in DEFAULT_MODELS.items():
+        ap.add_argument(f"--{name}", default=default)
+    ap.add_argument("--picture", default=None, help="write a PNG of the chosen action here")
+    args = ap.parse_args(argv)
+    try:
+        out = act(args)
+    except InputError as e:
+        print(f"epg.act: error: {e}", file=sys.stderr)
+        return 2
+    print(json.dumps(out, indent=1))
+    return 0
+
+
+def act(args) -> dict:
+    import torch
+
+    from epg.action_space import ActionSpace
+    from epg.models.checkpoint import export_for_inference, load_checkpoint
+    from epg.policy.decision import PushGraspPolicy
+    from epg.policy.grasp_module import EPGGraspModule
+    from epg.sim.camera import Observation
+    from epg.sim.config import SimSettings
+    from epg.sim.masks import DepthEdgeMasks
+    from epg.train.push_settings import PushSettings
+    from epg.train.settings import TrainSettings
+    from pipeline.params import load_params, section
+
+    if args.pixel_size_m <= 0 or args.pixel_size_m > 0.05:
+        raise InputError(f"--pixel-size-m {args.pixel_size_m}: expected metres per pixel, e.g. 0.002")
+    params = load_params(args.params) if Path(args.params).exists() else {}
+    sim_s, ps = section(params, "sim", SimSettings), section(params, "push", PushSettings)
+    crop = section(params, "train_critic", TrainSettings).crop_px
+    for name in DEFAULT_MODELS:
+        if not Path(getattr(args, name)).exists():
+            raise InputError(f"--{name} {getattr(args, name)}: no checkpoint; train with `dvc repro` first")
+    torch.set_num_threads(2)
+    nets = {name: export_for_inference(load_checkpoint(getattr(args, name))[0]) for name in DEFAULT_MODELS}
+    size = load_checkpoint(args.graspnet)[1].image_size
+    net_px = sim_s.workspace_m / sim_s.image_size
+
+    depth = read_depth(args.depth, args.height)
+    height = np.nan_to_num(depth, nan=0.0).clip(0) if args.height else to_height(depth, args.table_depth_m)[0]
+    if args.segment:
+        labels = DepthEdgeMasks().labels(Observation(height, np.zeros(height.shape, np.uint8)))
+    else:
+        labels = read_labels(args.labels, height.shape)
+    if not (labels == args.target).any():
+        ids = [int(i) for i in np.unique(labels) if i]
+        raise InputError(f"--target {args.target}: not in the label image (ids present: {ids})")
+    rows, cols = np.nonzero(labels == args.target)
+    win = Window(height.shape, args.pixel_size_m / net_px, size, (rows.mean(), cols.mean()))
+    h_net, lab_net = win.apply(height, nearest=False), win.apply(labels, nearest=True)
+    if not (lab_net == args.target).any():
+        raise InputError(f"--target {args.target}: its mask vanished when resampled to {net_px * 1000:.2f} mm pixels")
+    space = ActionSpace(image_size=size, workspace_m=size * net_px)
+    grasp = EPGGraspModule(nets["graspnet"], nets["criticnet"], space, crop)
+    policy = PushGraspPolicy(grasp, nets["pushnet"] if ps.max > 0 else None, space, sim_s.push_distance_m, ps.tau,
+                             ps.max, ps.reach_m)
+    d = policy.decide(h_net, lab_net, args.target, args.pushes_done)
+    out = d.as_dict()
+    if d.kind in ("grasp", "push"):
+        _, r, c = out.pop("index")
+        ur, uc = win.to_user(r, c)
+        H, W = height.shape
+        out.update(pixel={"row": ur, "col": uc}, x=((uc + 0.5) - W / 2) * args.pixel_size_m,
+                   y=(H / 2 - (ur + 0.5)) * args.pixel_size_m, theta_deg=float(np.degrees(out["theta"])))
+    out["settings"] = {"tau": ps.tau, "max_pushes": ps.max, "pushes_done": args.pushes_done,
+                       "net_pixel_size_m": net_px, "resampled_by": win.f}
+    if args.picture:
+        from epg.report.draw import BLUE, draw_push, save_png
+        from epg.report.episodes import episode_picture
+
+        img = episode_picture(space, h_net, lab_net, args.target, [], sim_s.push_distance_m,
+                              d.grasp if d.kind == "grasp" else None, d.score >= ps.tau,
+                              title=f"{d.kind} ({d.reason}), score {d.score:.2f}")
+        if d.kind == "push":
+            draw_push(img, space, d.push.x, d.push.y, d.push.theta, sim_s.push_distance_m, BLUE, 4)
+        save_png(args.picture, img)
+        out["picture"] = str(args.picture)
+    return out
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

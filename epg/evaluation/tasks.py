@@ -1,0 +1,304 @@
+"""The paper's simulated evaluation tasks (Sec. IV-B, Tables I-III), split into units that worker processes run.
+
+A unit is one round of one configuration (a table row) at one object count and seed: a scene drawn from its own
+seed, played out with the decision rule of ``epg.policy.decision``. Units share nothing, every draw in a unit comes
+from its seed, and results are put back in unit order, so the results do not depend on the number of workers.
+
+Protocols, as done here:
+- **Goal-conditioned push-grasp in clutter** (Table I): a round drops ``n`` test objects and segments the initial
+  scene; every mask (at least ``MIN_MASK_M2``), with the simulator's object under most of it, is the target
+  in turn, each from the initial state (saved once, restored before each target). The policy pushes until the
+  grasp score reaches ``push.tau`` or ``push.max`` pushes are done, then grasps once; the grasp is a trial that
+  is judged (the target lifted) and undone. A target pushed out of view or hidden under others ends its episode as
+  a failed attempt ("lost"). GSR = successes / targets (attempts including the lost), ME = grasps / actions.
+- **Clutter clearing** (Table II): the same scenes; each step's target is the mask with GraspNet's highest grasp
+  score; a grasp that lifts any object takes it out of the scene; objects pushed off the table are taken out and do
+  not count as removed. An episode ends when the table is clear, after ``clearing_max_failures`` failed grasps in a
+  row, or after ``clearing_actions_per_object x n`` actions (the paper does not state its limit). GSR = successful
+  grasps / grasps, DR = objects removed / objects.
+- **Constrained spaces** (Table III; on a real robot in the paper, here on ``epg.sim.constrained``'s eight layouts):
+  iteration ``i`` of a case is layout seed ``i`` (rotation, box sizes, gaps); the target is the yellow box.
+
+Mask tracking (the paper tracks with SAM2): after a push the target is the mask covering most of the simulator's
+target object: the exact mask keeps its object; a depth-only mask follows the object under it. That association
+uses the simulator's object id, which a real robot would not have.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from epg.evaluation.settings import EvalSettings
+from epg.policy.decision import PushGraspPolicy
+from epg.policy.episodes import mask_of
+
+EVAL_SEED = 424242  # evaluation scenes never use training seeds (collection: 0-based SeedSequence streams)
+MIN_MASK_M2 = 1e-4  # masks under 1 cm^2 (objects almost hidden) are not targets: 10 px at 128 px, as in collection
+STILL_M = 0.002  # a push after which no height-map pixel changed by this much changed nothing
+TASKS = ("goal", "clearing", "constrained")
+
+
+@dataclass(frozen=True)
+class Config:
+    """One row of a table: how the policy is set up."""
+
+    name: str
+    masks: str  # "sim" or "depth"
+    max_pushes: int
+    tau: float
+    reach_m: float = 0.12
+
+
+@dataclass(frozen=True)
+class Unit:
+    task: str
+    config: Config
+    key: int  # object count (goal, clearing) or case (constrained)
+    seed: int  # evaluation seed (goal, clearing) or 0
+    round: int  # round (goal, clearing) or iteration (constrained)
+    trace: bool = False  # keep pictures' data of the first pushed episode
+
+
+@dataclass(frozen=True)
+class Models:
+    """Checkpoint paths of the policy's nets (loaded once per worker)."""
+
+    graspnet: str
+    criticnet: str
+    pushnet: str | None
+    critic_crop_px: int
+
+
+@dataclass
+class Context:
+    sim: object
+    models: dict
+    objects: str  # object set of the clutter scenes
+    eval_settings: EvalSettings
+    policies: dict = field(default_factory=dict)
+
+
+def scene_seed(base: int, n_objects: int, seed: int, round_: int) -> int:
+    """The scene of (object count, seed, round): shared by every configuration and by goal and clearing."""
+    return int(np.random.SeedSequence([EVAL_SEED, base, n_objects, seed, round_]).generate_state(1)[0])
+
+
+def mask_source(name: str):
+    from epg.sim.masks import DepthEdgeMasks, SimMasks
+
+    return SimMasks() if name == "sim" else DepthEdgeMasks()
+
+
+def policy_for(ctx: Context, config: Config) -> PushGraspPolicy:
+    if config not in ctx.policies:
+        from epg.policy.grasp_module import EPGGraspModule
+
+        m, space = ctx.models, ctx.sim.space
+        grasp = EPGGraspModule(m["graspnet"], m["criticnet"], space, m["critic_crop_px"])
+        pushnet = m["pushnet"] if config.max_pushes > 0 else None
+        if config.max_pushes > 0 and pushnet is None:
+            raise ValueError(f"configuration {config.name!r} pushes but no PushNet checkpoint was given")
+        ctx.policies[config] = PushGraspPolicy(grasp, pushnet, space, ctx.sim.s.push_distance_m, config.tau,
+                                               config.max_pushes, config.reach_m)
+    return ctx.policies[config]
+
+
+# ------------------------------------------------------------------------------------------------------ episodes
+def _sim_object_under(sim_labels: np.ndarray, mask: np.ndarray) -> int:
+    ids, counts = np.unique(sim_labels[mask], return_counts=True)
+    keep = ids > 0
+    return int(ids[keep][np.argmax(counts[keep])]) if keep.any() else 0
+
+
+def target_episode(sim, policy: PushGraspPolicy, masks, obs, labels: np.ndarray, obj: int,
+                   trace: bool = False) -> dict:
+    """Push the simulator's object ``obj`` until the rule grasps, then try the grasp (a trial: the caller restores
+    the scene). Returns the outcome; with ``trace`` also what its pictures need."""
+    start = (obs.height_m, labels, mask_of(labels, obs.label, obj))
+    pushes: list[tuple[float, float, float]] = []
+    first_score = None
+    futile: set = set()  # pushes that left this very scene unchanged: not chosen again until something moves
+    while True:
+        target = 0 if obj not in sim.objects or obj in sim.outside_workspace() else mask_of(labels, obs.label, obj)
+        d = policy.decide(obs.height_m, labels, target, len(pushes), futile)
+        first_score = d.score if first_score is None else first_score
+        if d.kind == "none":
+            out = {"success": False, "lost": True, "grasps": 0, "reason": "lost", "grasp": None}
+            break
+        if d.kind == "grasp":
+            r = sim.grasp(d.grasp.x, d.grasp.y, d.grasp.theta, target=obj, obs=obs, execute=False)
+            out = {"success": bool(r.success), "lost": False, "grasps": 1, "reason": r.reason,
+                   "grasp": (d.grasp.x, d.grasp.y, d.grasp.theta), "decision": d.reason}
+            break
+        sim.push(d.push.x, d.push.y, d.push.theta, obs=obs)
+        pushes.append((d.push.x, d.push.y, d.push.theta))
+        before, obs = obs.height_m, sim.observe()
+        futile = futile | {d.push.index} if unchanged(before, obs.height_m) else set()
+        labels = masks.labels(obs)
+    out.update(object=obj, pushes=len(pushes), actions=len(pushes) + out["grasps"], score_first=first_score,
+               score_last=d.score)
+    if trace:
+        out["trace"] = {"start": start, "pushes": pushes, "end": (obs.height_m, labels, target),
+                        "grasp": out["grasp"], "success": out["success"]}
+    return out
+
+
+def min_mask_px(space) -> int:
+    return max(1, round(MIN_MASK_M2 / space.pixel_size_m ** 2))
+
+
+def unchanged(before: np.ndarray, after: np.ndarray, tol_m: float = STILL_M) -> bool:
+    """Whether a push left the height map as it was (no pixel changed by ``tol_m``)."""
+    return bool(np.abs(after - before).max() < tol_m)
+
+
+def goal_round(ctx: Context, unit: Unit) -> dict:
+    sim, policy, masks = ctx.sim, policy_for(ctx, unit.config), mask_source(unit.config.masks)
+    sim.reset_scene(unit.key, scene_seed(ctx.eval_settings.seed, unit.key, unit.seed, unit.round), ctx.objects)
+    obs, labels = sim.observe(), None
+    labels = masks.labels(obs)
+    targets: list[int] = []
+    ids, counts = np.unique(labels[labels > 0], return_counts=True)
+    for k in ids[counts >= min_mask_px(sim.space)]:
+        obj = _sim_object_under(obs.label, labels == k)
+        if obj and obj not in targets:
+            targets.append(obj)
+    state = sim.save_state()
+    episodes, traced = [], not unit.trace
+    try:
+        for i, obj in enumerate(targets):
+            if i:
+                sim.restore_state(state)
+            ep = target_episode(sim, policy, masks, obs, labels, obj, trace=not traced)
+            if "trace" in ep and (ep["pushes"] or i == len(targets) - 1):
+                traced = True  # keep the first episode with pushes (or the last one if none pushed)
+            elif "trace" in ep:
+                del ep["trace"]
+            episodes.append(ep)
+    finally:
+        sim.release_state(state)
+    return {"episodes": episodes, "redraws": sim.redraws}
+
+
+def clearing_round(ctx: Context, unit: Unit) -> dict:
+    sim, policy, masks = ctx.sim, policy_for(ctx, unit.config), mask_source(unit.config.masks)
+    es = ctx.eval_settings
+    n = unit.key
+    sim.reset_scene(n, scene_seed(es.seed, n, unit.seed, unit.round), ctx.objects)
+    c = dict(objects=n, removed=0, grasps=0, successes=0, pushes=0, fallen=0, actions=0)
+    fails = since_grasp = 0
+    futile: set = set()
+    end = "action limit"
+    while c["actions"] < es.clearing_actions_per_object * n:
+        if fails >= es.clearing_max_failures:
+            end = "failures"
+            break
+        gone = sim.outside_workspace()
+        for k in gone:
+            sim.remove_object(k)
+        c["fallen"] += len(gone)
+        if not sim.objects:
+            end = "cleared"
+            break
+        obs = sim.observe()
+        labels = masks.labels(obs)
+        target = policy.best_target(obs.height_m, labels, min_mask_px(sim.space))
+        if not target:
+            end = "nothing visible"
+            break
+        d = policy.decide(obs.height_m, labels, target, since_grasp, futile)
+        c["actions"] += 1
+        if d.kind == "push":
+            sim.push(d.push.x, d.push.y, d.push.theta, obs=obs)
+            c["pushes"] += 1
+            since_grasp += 1
+            futile = futile | {d.push.index} if unchanged(obs.height_m, sim.observe().height_m) else set()
+            continue
+        r = sim.grasp(d.grasp.x, d.grasp.y, d.grasp.theta, target=None, obs=obs, execute=True)
+        c["grasps"] += 1
+        since_grasp, futile = 0, set()
+        if r.success:
+            c["successes"] += 1
+            c["removed"] += 1
+            fails = 0
+        else:
+            fails += 1
+    c["end"] = end
+    c["left"] = len(sim.objects)
+    return c
+
+
+def constrained_iteration(ctx: Context, unit: Unit) -> dict:
+    from epg.sim.constrained import constrained_case
+
+    sim, policy, masks = ctx.sim, policy_for(ctx, unit.config), mask_source(unit.config.masks)
+    case = constrained_case(unit.key, unit.round, sim.space.center_xy)
+    sim.load_layout(case.placements)
+    obs = sim.observe()
+    ep = target_episode(sim, policy, masks, obs, masks.labels(obs), 1, trace=unit.trace)
+    ep.update(case=unit.key, iteration=unit.round)
+    return ep
+
+
+RUNNERS = {"goal": goal_round, "clearing": clearing_round, "constrained": constrained_iteration}
+
+
+# ------------------------------------------------------------------------------------------------------- workers
+_CTX: dict = {}
+
+
+def _init_worker(sim_settings, models: Models, objects: str, eval_settings: EvalSettings) -> None:
+    import torch
+
+    from epg.models.checkpoint import export_for_inference, load_checkpoint
+    from epg.sim.env import PushGraspSim
+
+    torch.set_num_threads(1)  # one thread per worker, also in-process: results must not depend on the workers
+    nets = {"critic_crop_px": models.critic_crop_px}
+    for name in ("graspnet", "criticnet", "pushnet"):
+        path = getattr(models, name)
+        nets[name] = export_for_inference(load_checkpoint(path)[0]) if path else None
+    _CTX["ctx"] = Context(PushGraspSim(sim_settings), nets, objects, eval_settings)
+
+
+def _run(unit: Unit) -> dict:
+    out = RUNNERS[unit.task](_CTX["ctx"], unit)
+    out.update(task=unit.task, config=unit.config.name, key=unit.key, seed=unit.seed, round=unit.round)
+    return out
+
+
+def run_units(units: list[Unit], sim_settings, models: Models, eval_settings: EvalSettings,
+              workers: int = 1) -> Iterator[dict]:
+    """Yield each unit's result, in the order of ``units``, from ``workers`` processes."""
+    if workers <= 1 or len(units) <= 1:
+        _init_worker(sim_settings, models, eval_settings.objects, eval_settings)
+        try:
+            for u in units:
+                yield _run(u)
+        finally:
+            _CTX.pop("ctx").sim.close()
+        return
+    ctx = mp.get_context("fork")
+    with ctx.Pool(min(workers, len(units)), initializer=_init_worker,
+                  initargs=(sim_settings, models, eval_settings.objects, eval_settings)) as pool:
+        yield from pool.imap(_run, units, chunksize=1)
+
+
+def task_units(task: str, configs: list[Config], es: EvalSettings) -> list[Unit]:
+    """Every unit of a task, with picture traces for ``es.pictures`` units of each configuration, spread over the
+    object counts (or cases)."""
+    units = []
+    for config in configs:
+        if task == "constrained":
+            keys = [(c, 0, i) for c in es.constrained_cases for i in range(es.constrained_iterations)]
+        else:
+            keys = [(n, s, r) for n in es.object_counts for s in range(es.seeds) for r in range(es.rounds(n))]
+        step = max(1, len(keys) // max(es.pictures, 1))
+        for j, (key, seed, rnd) in enumerate(keys):
+            trace = task != "clearing" and j % step == 0 and j // step < es.pictures
+            units.append(Unit(task, config, key, seed, rnd, trace=trace))
+    return units

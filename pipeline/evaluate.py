@@ -1,0 +1,159 @@
+"""DVC stages `evaluate_goal`, `evaluate_clearing`, `evaluate_constrained`: one of the paper's simulated tasks
+(Tables I-III) with the trained policy, over worker processes; results, metrics, episode pictures and one MLflow
+run per configuration and object count (or case)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from epg.evaluation.results import push_gain, summarize
+from epg.evaluation.settings import EvalSettings
+from epg.evaluation.tasks import TASKS, Config, Models, run_units, task_units
+from epg.sim.config import SimSettings
+from epg.train.push_settings import PushSettings
+from epg.train.settings import TrainSettings
+from pipeline.common import stage_parser, tracked, write_json
+from pipeline.params import load_params, section
+
+LABELS = {"epg": "EPG", "epg_no_push": "EPG, no push", "epg_depth": "EPG, depth-only masks"}
+
+
+def configs_for(task: str, es: EvalSettings, ps: PushSettings) -> list[Config]:
+    """The table rows a task evaluates: EPG with ``push.max`` pushes, EPG without pushes (the push-gain chart's
+    reference, Table II's "without"), and (goal task) EPG with each further mask source."""
+    main = Config("epg", es.masks[0], ps.max, ps.tau, ps.reach_m)
+    rows = [main]
+    if ps.max > 0:  # with push.max = 0 the two are the same policy
+        rows.append(Config("epg_no_push", es.masks[0], 0, ps.tau, ps.reach_m))
+    if task == "goal":
+        rows += [Config(f"epg_{m}", m, ps.max, ps.tau, ps.reach_m) for m in es.masks[1:] if m != es.masks[0]]
+    return rows
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = stage_parser(__doc__, graspnet="data/models/graspnet.pt", criticnet="data/models/criticnet_finetuned.pt",
+                      pushnet="data/models/pushnet.pt", out=None)
+    ap.add_argument("--task", required=True, choices=TASKS)
+    ap.add_argument("--workers", type=int, default=None, help="override evaluate.workers (results do not change)")
+    args = ap.parse_args(argv)
+    out = Path(args.out or f"reports/evaluate/{args.task}")
+    params = load_params(args.params)
+    sim_s = section(params, "sim", SimSettings)
+    ps = section(params, "push", PushSettings)
+    es = section(params, "evaluate", EvalSettings)
+    crop = section(params, "train_critic", TrainSettings).crop_px
+    for path in (args.graspnet, args.criticnet, args.pushnet):
+        if not Path(path).exists():
+            raise FileNotFoundError(f"{path}: no checkpoint; run `dvc repro train_push` first")
+    models = Models(args.graspnet, args.criticnet, args.pushnet, crop)
+    configs = configs_for(args.task, es, ps)
+    units = task_units(args.task, configs, es)
+    workers = args.workers if args.workers is not None else es.n_workers
+    print(f"[evaluate {args.task}] {len(units)} units ({', '.join(c.name for c in configs)}) on {workers} workers")
+    t0 = time.time()
+    results = list(tqdm(run_units(units, sim_s, models, es, workers), total=len(units), unit="round",
+                        desc=f"evaluate {args.task}", dynamic_ncols=True))
+    wall = time.time() - t0
+    traces = [(r["config"], r["key"], e["trace"]) for r in results for e in
+              (r.get("episodes") or [r]) if "trace" in e]
+    for r in results:
+        for e in r.get("episodes") or [r]:
+            e.pop("trace", None)
+    summary = summarize(args.task, results)
+    settings = {"evaluate": asdict(es), "push": {"max": ps.max, "tau": ps.tau, "reach_m": ps.reach_m},
+                "sim": asdict(sim_s), "critic_crop_px": crop, "configs": [asdict(c) for c in configs],
+                "profile": str(params.get("profile", "default")), "workers": workers}
+    doc = {"task": args.task, "summary": summary, "settings": settings, "wall_s": wall, "units": results}
+    if args.task == "goal" and any(c.name == "epg_no_push" for c in configs):
+        doc["push_gain"] = push_gain(results)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "results.json", doc)
+    metrics = _metrics(args.task, summary, doc.get("push_gain"), wall)
+    write_json(out / "metrics.json", metrics)
+    _write_table(args.task, summary, out / "table.csv")
+    _pictures(traces, sim_s, out / "pictures", es.pictures)
+    if not args.no_mlflow:
+        _log_runs(args.task, summary, settings, params)
+    print(f"[evaluate {args.task}] {wall:.0f} s; " + "; ".join(
+        f"{c}: " + ", ".join(f"{k}={_headline(args.task, v)}" for k, v in by.items()) for c, by in summary.items()))
+
+
+def _headline(task: str, v: dict) -> str:
+    def f(rate: dict) -> str:
+        return "-" if rate["rate"] is None else f"{rate['rate']:.3f}"
+
+    if task == "goal":
+        return f"GSR {f(v['gsr'])} ME {f(v['me'])}"
+    if task == "clearing":
+        return f"GSR {f(v['gsr'])} DR {f(v['dr'])}"
+    return f"{v['successes']}/{v['iterations']}"
+
+
+def _metrics(task: str, summary: dict, gain: dict | None, wall: float) -> dict:
+    """Nested metrics for `dvc metrics show` / `dvc exp show`: {config: {key: {gsr, me | dr | success}}}."""
+    keys = {"goal": ("gsr", "me"), "clearing": ("gsr", "dr"), "constrained": ("success",)}[task]
+    m: dict = {"wall_s": wall}
+    for config, by in summary.items():
+        m[config] = {key: {k: v[k]["rate"] for k in keys} for key, v in by.items()}
+        if task == "constrained":
+            m[config]["total"] = sum(v["successes"] for v in by.values())
+    if gain:
+        m["push_gain"] = {k: v["gain"] for k, v in gain.items()}
+    return m
+
+
+def _write_table(task: str, summary: dict, path: Path) -> None:
+    """Long-format rows for `dvc plots show` (one per configuration and object count / case)."""
+    cols = {"goal": ("gsr", "me"), "clearing": ("gsr", "dr"), "constrained": ("success",)}[task]
+    lines = ["config,key," + ",".join(cols)]
+    for config, by in summary.items():
+        for key, v in by.items():
+            lines.append(f"{config},{key}," + ",".join(f"{v[c]['rate']}" for c in cols))
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _pictures(traces: list, sim_s: SimSettings, folder: Path, per_config: int) -> None:
+    from epg.report.draw import save_png
+    from epg.report.episodes import episode_pair
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for old in folder.glob("*.png"):
+        old.unlink()
+    count: dict[str, int] = {}
+    for config, key, tr in traces:
+        i = count[config] = count.get(config, 0) + 1
+        if i > per_config:
+            continue
+        img = episode_pair(sim_s.action_space, tr["start"], tr["pushes"], tr["end"], tr.get("grasp"),
+                           tr.get("success", False), sim_s.push_distance_m, f"{LABELS.get(config, config)}, {key}")
+        save_png(folder / f"{config}_{i}.png", img)
+
+
+def _log_runs(task: str, summary: dict, settings: dict, params: dict) -> None:
+    """One MLflow run per configuration x object count (or case), tagged like the training runs."""
+    import mlflow
+
+    for config, by in summary.items():
+        c = next(c for c in settings["configs"] if c["name"] == config)
+        for key, v in by.items():
+            tags = {"profile": settings["profile"], "task": task, "method": "EPG", "config": config,
+                    "masks": c["masks"], "max_pushes": str(c["max_pushes"]),
+                    ("case" if task == "constrained" else "objects"): key}
+            with tracked(f"evaluate_{task}", settings, True, tags):
+                flat = {}
+                for name, val in v.items():
+                    if isinstance(val, dict) and "rate" in val:
+                        flat[name.upper()] = val["rate"]
+                        flat[f"{name}_count"], flat[f"{name}_of"] = val["count"], val["of"]
+                    elif isinstance(val, (int, float)) and not isinstance(val, bool):
+                        flat[name] = val
+                mlflow.log_metrics({k: float(x) for k, x in flat.items() if x is not None and np.isfinite(x)})
+
+
+if __name__ == "__main__":
+    main()

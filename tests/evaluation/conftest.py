@@ -1,0 +1,22 @@
+"""Fixtures of the evaluation tests: untrained tiny nets saved as checkpoints (the tasks' logic does not need good
+nets, only deterministic ones)."""
+
+import pytest
+import torch
+
+from epg.models.checkpoint import save_checkpoint
+from epg.models.configuration import ModelSettings
+from epg.models.factory import build_criticnet, build_graspnet, build_pushnet
+
+SIZE = 32
+
+
+@pytest.fixture(scope="session")
+def tiny_checkpoints(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("nets")
+    ms = ModelSettings(image_size=SIZE)
+    torch.manual_seed(0)
+    paths = {}
+    for name, build in (("graspnet", build_graspnet), ("criticnet", build_criticnet), ("pushnet", build_pushnet)):
+        paths[name] = str(save_checkpoint(folder / f"{name}.pt", build(ms), ms))
+    return paths

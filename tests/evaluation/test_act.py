@@ -1,0 +1,81 @@
+"""`python -m epg.act` on a user's depth image: units, shapes, resampling and clear errors."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+from epg.act import InputError, Window, main, read_depth, read_labels
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture()
+def scene(tmp_path):
+    """A 60 x 80 depth image (table at 0.75 m) with a target box and a neighbour, and its label image."""
+    depth = np.full((60, 80), 0.75, np.float32)
+    labels = np.zeros((60, 80), np.uint8)
+    depth[20:32, 30:40], labels[20:32, 30:40] = 0.71, 1
+    depth[20:32, 41:50], labels[20:32, 41:50] = 0.72, 2
+    np.save(tmp_path / "depth.npy", depth)
+    cv2.imwrite(str(tmp_path / "depth.png"), np.round(depth * 1000).astype(np.uint16))
+    cv2.imwrite(str(tmp_path / "labels.png"), labels)
+    return tmp_path
+
+
+def test_depth_in_metres_and_millimetres_read_the_same(scene):
+    np.testing.assert_allclose(read_depth(scene / "depth.npy"), read_depth(scene / "depth.png"), atol=6e-4)
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda d: np.save(d / "bad.npy", np.full((8, 8), 750.0)), "millimetres"),
+    (lambda d: np.save(d / "bad.npy", np.zeros((2, 8, 8))), "2-D"),
+    (lambda d: cv2.imwrite(str(d / "bad.png"), np.zeros((8, 8), np.uint8)), "16-bit"),
+])
+def test_bad_depth_images_say_what_is_wrong(tmp_path, make, message):
+    make(tmp_path)
+    path = next(tmp_path.glob("bad.*"))
+    with pytest.raises(InputError, match=message):
+        read_depth(path)
+
+
+def test_labels_must_match_the_depth_image(scene):
+    with pytest.raises(InputError, match="differs from the depth image"):
+        read_labels(scene / "labels.png", (10, 10))
+
+
+def test_window_maps_back_to_the_users_pixels():
+    win = Window((300, 400), 0.64, 128, (100.0, 250.0))
+    for r, c in ((0, 0), (64, 64), (127, 3)):
+        ur, uc = win.to_user(r, c)
+        # the window pixel's centre, resampled back: forward map of the user's point lands on the same pixel
+        assert (ur + 0.5) * 0.64 - 0.5 - win.r0 == pytest.approx(r) and (uc + 0.5) * 0.64 - 0.5 - win.c0 == \
+            pytest.approx(c)
+    assert 0 <= win.r0 <= 300 * 0.64 - 128 and 0 <= win.c0 <= 400 * 0.64 - 128
+
+
+def test_act_prints_an_action_and_draws_it(scene, tiny_checkpoints, capsys):
+    params = scene / "params.yaml"
+    params.write_text(yaml.safe_dump({"sim": {"image_size": 32}, "push": {"tau": 0.99, "max": 5}}))
+    nets = [f"--{k}={v}" for k, v in tiny_checkpoints.items()]
+    args = ["--depth", str(scene / "depth.png"), "--pixel-size-m", "0.005", "--labels", str(scene / "labels.png"),
+            "--target", "1", "--params", str(params), "--picture", str(scene / "act.png"), *nets]
+    assert main(args) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["action"] in ("grasp", "push") and 0 <= out["grasp_score"] <= 1
+    assert 0 <= out["pixel"]["row"] < 60 and 0 <= out["pixel"]["col"] < 80
+    if out["action"] == "grasp":  # a grasp's centre lies on the target's mask
+        assert 19 <= out["pixel"]["row"] <= 32 and 29 <= out["pixel"]["col"] <= 40
+    assert cv2.imread(str(scene / "act.png")).shape[0] == 32 * 4
+    assert main([*args[:6], "--target", "9", *args[8:]]) == 2
+    assert "ids present: [1, 2]" in capsys.readouterr().err
+
+
+def test_act_runs_as_a_module_with_help():
+    r = subprocess.run([sys.executable, "-m", "epg.act", "--help"], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0 and "--pixel-size-m" in r.stdout

@@ -1,0 +1,148 @@
+"""The evaluation tasks: results independent of the worker count, the protocols' counting, the decision rule."""
+
+import numpy as np
+import pytest
+
+from epg.evaluation.results import newcombe, push_gain, summarize
+from epg.evaluation.settings import EvalSettings
+from epg.evaluation.tasks import Config, Models, run_units, task_units
+from epg.policy.decision import PushGraspPolicy
+from epg.policy.grasping import GraspChoice
+from epg.sim.config import SimSettings
+
+SIZE = 32  # the tiny nets of conftest.py
+
+SIM = SimSettings(image_size=SIZE)
+
+
+def _settings(**kw):
+    base = dict(object_counts=(4,), seeds=1, targets_per_seed=4, masks=("sim", "depth"), constrained_cases=(1,),
+                constrained_iterations=1, pictures=1, clearing_actions_per_object=2)
+    return EvalSettings(**{**base, **kw}).validate()
+
+
+def _configs(masks="sim"):
+    # tau 1.0: every target is pushed up to the limit, so pushes, tracking and the forced grasp all run
+    return [Config("epg", masks, 2, 1.0), Config("epg_no_push", masks, 0, 1.0)]
+
+
+def _strip(results):
+    for r in results:
+        for e in r.get("episodes") or [r]:
+            e.pop("trace", None)
+    return results
+
+
+@pytest.mark.parametrize("task", ["goal", "clearing", "constrained"])
+def test_results_do_not_depend_on_the_number_of_workers(tiny_checkpoints, task):
+    es = _settings()
+    models = Models(tiny_checkpoints["graspnet"], tiny_checkpoints["criticnet"], tiny_checkpoints["pushnet"], 16)
+    units = task_units(task, [*_configs(), Config("epg_depth", "depth", 2, 1.0)], es)
+    one = _strip(list(run_units(units, SIM, models, es, workers=1)))
+    two = _strip(list(run_units(units, SIM, models, es, workers=2)))
+    assert one == two
+    assert [(r["config"], r["key"]) for r in one] == [(u.config.name, u.key) for u in units]
+
+
+def test_goal_round_takes_every_mask_as_target_and_counts_actions(tiny_checkpoints):
+    es = _settings()
+    models = Models(tiny_checkpoints["graspnet"], tiny_checkpoints["criticnet"], tiny_checkpoints["pushnet"], 16)
+    results = list(run_units(task_units("goal", _configs(), es), SIM, models, es))
+    by = {r["config"]: r for r in results}
+    with_push, without = by["epg"]["episodes"], by["epg_no_push"]["episodes"]
+    # the same targets (same scene, same masks) for both configurations, each an object of the scene
+    assert [e["object"] for e in with_push] == [e["object"] for e in without] and len(without) >= 1
+    for e in without:  # never pushes: one grasp per target (or the target is lost), score from the first look
+        assert e["pushes"] == 0 and e["actions"] == e["grasps"] == 1
+    for e in with_push:  # tau = 1: pushes to the limit unless the target is lost or nothing can be pushed
+        assert e["pushes"] <= 2 and e["actions"] == e["pushes"] + e["grasps"]
+        assert e["lost"] == (e["grasps"] == 0)
+    s = summarize("goal", results)
+    assert s["epg_no_push"]["4"]["me"]["rate"] == 1.0
+    assert s["epg"]["4"]["targets"] == len(with_push)
+    assert s["epg"]["4"]["gsr"]["count"] == sum(e["success"] for e in with_push)
+
+
+def test_clearing_counts_are_consistent(tiny_checkpoints):
+    es = _settings()
+    models = Models(tiny_checkpoints["graspnet"], tiny_checkpoints["criticnet"], tiny_checkpoints["pushnet"], 16)
+    for r in run_units(task_units("clearing", _configs(), es), SIM, models, es):
+        assert r["removed"] == r["successes"] <= r["grasps"]
+        assert r["actions"] == r["grasps"] + r["pushes"] <= es.clearing_actions_per_object * 4
+        assert r["removed"] + r["fallen"] + r["left"] == 4
+        assert r["end"] in ("cleared", "failures", "action limit", "nothing visible")
+
+
+def test_constrained_targets_cannot_be_grasped_without_a_push(tiny_checkpoints):
+    es = _settings(constrained_cases=(1, 3), constrained_iterations=2)
+    models = Models(tiny_checkpoints["graspnet"], tiny_checkpoints["criticnet"], None, 16)
+    units = task_units("constrained", [Config("epg_no_push", "sim", 0, 0.5)], es)
+    results = list(run_units(units, SimSettings(), models, es))
+    assert len(results) == 4 and not any(r["success"] for r in results)
+    assert all(r["pushes"] == 0 and r["grasps"] == 1 for r in results)
+
+
+def test_push_gain_pairs_the_same_targets():
+    def rec(config, successes):
+        return {"config": config, "key": 10, "seed": 0, "round": 0,
+                "episodes": [{"object": i + 1, "success": s} for i, s in enumerate(successes)]}
+
+    g = push_gain([rec("epg", [1, 1, 1, 0, 1]), rec("epg_no_push", [1, 0, 0, 0, 1])])["10"]
+    assert g["gain"] == pytest.approx(0.4) and g["only_with_push"] == 2 and g["only_without_push"] == 0
+    assert g["ci95"][0] < 0.4 < g["ci95"][1] and g["sign_test_p"] == pytest.approx(0.5)
+    lo, hi = newcombe(50, 100, 50, 100)
+    assert lo < 0 < hi and lo == pytest.approx(-hi)
+
+
+class FixedGrasp:
+    """A grasp module with a fixed score: the decision rule's branches, without nets."""
+
+    def __init__(self, score):
+        self.s = score
+
+    def propose(self, height, labels, target):
+        rows, cols = np.nonzero(labels == target)
+        if not len(rows):
+            return None
+        return GraspChoice(0.0, 0.0, 0.0, (0, int(rows[0]), int(cols[0])), 0.5)
+
+    def score(self, height, labels, target, choice):
+        return self.s
+
+
+def _scene():
+    h = np.zeros((SIZE, SIZE), np.float32)
+    lab = np.zeros((SIZE, SIZE), np.uint8)
+    h[12:18, 12:18], lab[12:18, 12:18] = 0.03, 1  # the target
+    h[12:18, 19:25], lab[12:18, 19:25] = 0.03, 2  # a neighbour to push
+    return h, lab
+
+
+def test_the_decision_rule(tiny_checkpoints):
+    from epg.models.checkpoint import load_checkpoint
+
+    pushnet = load_checkpoint(tiny_checkpoints["pushnet"])[0]
+    space, h, lab = SIM.action_space, *_scene()
+    rule = lambda score, net=pushnet: PushGraspPolicy(FixedGrasp(score), net, space, 0.1, 0.8, 2)  # noqa: E731
+    assert rule(0.9).decide(h, lab, 1).reason == "score >= tau"
+    d = rule(0.3).decide(h, lab, 1)
+    assert d.kind == "push" and d.push is not None and d.score == 0.3
+    assert rule(0.3).decide(h, lab, 1, pushes_done=2).reason == "push limit"
+    assert rule(0.3, None).decide(h, lab, 1).kind == "grasp"
+    assert rule(0.3).decide(h, lab, 3).kind == "none"
+    # excluding every candidate the rule just tried leaves nothing to push: it grasps
+    from epg.policy.pushing import push_candidates
+
+    cands = push_candidates(h, lab == 1, space, 0.1)
+    every = {tuple(int(i) for i in ix) for ix in np.argwhere(cands)}
+    again = rule(0.3).decide(h, lab, 1, exclude=every)
+    assert again.kind == "grasp" and again.reason == "no push candidate"
+    assert rule(0.3).decide(h, lab, 1, exclude={d.push.index}).push.index != d.push.index
+
+
+def test_bad_evaluation_settings_say_which_key():
+    with pytest.raises(ValueError, match="evaluate.masks"):
+        EvalSettings(masks=("sam2",)).validate()
+    with pytest.raises(ValueError, match="evaluate.objects"):
+        EvalSettings(objects="/no/such/folder").validate()
+    assert EvalSettings().rounds(10) == 30 and EvalSettings().rounds(25) == 12
