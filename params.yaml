@@ -133,8 +133,8 @@ evaluate:
   - 15
   - 20
   - 25
-  seeds: 1
-  targets_per_seed: 40
+  seeds: 2
+  targets_per_seed: 50
   masks:
   - sim
   - depth
