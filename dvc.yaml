@@ -352,7 +352,7 @@ plots:
       x: step
       y:
         reports/train_push/curve.csv: [reward, success_after, push_loss, critic_mse]
-  - Push gain (GSR with pushes minus without, points):
+  - Push gain (GSR with pushes minus without, as a fraction):
       template: bar_horizontal
       x: gain
       y:

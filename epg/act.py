@@ -9,7 +9,11 @@ Input:
 - ``--pixel-size-m``: its pixel size on the table plane; the image is resampled to the nets' pixel size (the
   simulator's, ``sim.workspace_m / sim.image_size``) and a window of the nets' size centred on the target is taken;
 - masks: ``--labels`` (an integer image of the same shape, ``.png`` or ``.npy``: 0 = table, k = object k), or
-  ``--segment`` (the depth-only segmenter of ``epg.sim.masks``); ``--target``: the target's id in them.
+  ``--segment`` (the depth-only segmenter of ``epg.sim.masks``, run at the nets' pixel size); the target:
+  ``--target`` (its id in the labels) or ``--target-pixel ROW COL`` (a pixel of your image on it);
+  ``--save-labels`` writes the label image used.
+- settings: ``--params`` (default ``params.yaml``: run from the repository root) gives ``push.tau``, ``push.max``
+  and the nets' pixel size; the nets are ``data/models/*.pt`` unless ``--graspnet`` etc. say otherwise.
 
 Output: the chosen action as JSON on stdout (action "grasp" or "push"; the pixel (row, col) in your image; x, y in
 metres from your image's centre, x to the right and y up; theta in radians counter-clockwise from +x: the jaws'
@@ -99,23 +103,30 @@ def to_height(depth: np.ndarray, table_depth_m: float | None) -> tuple[np.ndarra
 
 
 class Window:
-    """The map between the user's image and the nets' ``size x size`` window (resampled by ``f`` and offset)."""
+    """The map between the user's image and the nets' ``size x size`` window: the image is resampled by ``f``
+    (to the nets' pixel size), then a window centred on ``centre_rc`` (a pixel of the resampled image) is cut out,
+    padded with table where the image is smaller, clamped inside it where it is larger."""
 
     def __init__(self, shape: tuple[int, int], f: float, size: int, centre_rc: tuple[float, float]):
         self.f, self.size = f, size
         self.rs, self.cs = max(1, round(shape[0] * f)), max(1, round(shape[1] * f))
-        r0 = int(round(centre_rc[0] * f - size / 2))
-        c0 = int(round(centre_rc[1] * f - size / 2))
+        r0 = int(round(centre_rc[0] - size / 2))
+        c0 = int(round(centre_rc[1] - size / 2))
         self.r0 = min(max(r0, min(0, self.rs - size)), max(0, self.rs - size)) if self.rs > size else \
             -((size - self.rs) // 2)
         self.c0 = min(max(c0, min(0, self.cs - size)), max(0, self.cs - size)) if self.cs > size else \
             -((size - self.cs) // 2)
 
-    def apply(self, img: np.ndarray, nearest: bool) -> np.ndarray:
+    @staticmethod
+    def resample(img: np.ndarray, f: float, nearest: bool) -> np.ndarray:
         import cv2
 
-        res = cv2.resize(img, (self.cs, self.rs), interpolation=cv2.INTER_NEAREST if nearest else cv2.INTER_AREA)
-        out = np.zeros((self.size, self.size), img.dtype)
+        rs, cs = max(1, round(img.shape[0] * f)), max(1, round(img.shape[1] * f))
+        return cv2.resize(img, (cs, rs), interpolation=cv2.INTER_NEAREST_EXACT if nearest else cv2.INTER_AREA)
+
+    def crop(self, res: np.ndarray) -> np.ndarray:
+        """The window of a resampled image (``resample``)."""
+        out = np.zeros((self.size, self.size), res.dtype)
         sr0, sc0 = max(self.r0, 0), max(self.c0, 0)
         sr1, sc1 = min(self.r0 + self.size, self.rs), min(self.c0 + self.size, self.cs)
         out[sr0 - self.r0:sr1 - self.r0, sc0 - self.c0:sc1 - self.c0] = res[sr0:sr1, sc0:sc1]
@@ -130,7 +141,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--depth", required=True)
     ap.add_argument("--pixel-size-m", type=float, required=True, help="pixel size on the table plane, metres")
-    ap.add_argument("--target", type=int, required=True, help="the target's id in the label image")
+    target = ap.add_mutually_exclusive_group(required=True)
+    target.add_argument("--target", type=int, help="the target's id in the label image")
+    target.add_argument("--target-pixel", type=int, nargs=2, metavar=("ROW", "COL"),
+                        help="a pixel of your image on the target (its mask is the target)")
     masks = ap.add_mutually_exclusive_group(required=True)
     masks.add_argument("--labels", help="label image (.png/.npy), 0 = table")
     masks.add_argument("--segment", action="store_true", help="segment with the depth-only segmenter")
@@ -141,6 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, default in DEFAULT_MODELS.items():
         ap.add_argument(f"--{name}", default=default)
     ap.add_argument("--picture", default=None, help="write a PNG of the chosen action here")
+    ap.add_argument("--save-labels", default=None, help="write the label image used (nets' pixel size) as a PNG")
     args = ap.parse_args(argv)
     try:
         out = act(args)
@@ -167,7 +182,10 @@ def act(args) -> dict:
 
     if args.pixel_size_m <= 0 or args.pixel_size_m > 0.05:
         raise InputError(f"--pixel-size-m {args.pixel_size_m}: expected metres per pixel, e.g. 0.002")
-    params = load_params(args.params) if Path(args.params).exists() else {}
+    if not Path(args.params).exists():
+        raise InputError(f"--params {args.params}: no such file; pass the params.yaml of the run that trained the "
+                         f"nets (or run from the repository root)")
+    params = load_params(args.params)
     sim_s, ps = section(params, "sim", SimSettings), section(params, "push", PushSettings)
     crop = section(params, "train_critic", TrainSettings).crop_px
     for name in DEFAULT_MODELS:
@@ -180,23 +198,40 @@ def act(args) -> dict:
 
     depth = read_depth(args.depth, args.height)
     height = np.nan_to_num(depth, nan=0.0).clip(0) if args.height else to_height(depth, args.table_depth_m)[0]
-    if args.segment:
-        labels = DepthEdgeMasks().labels(Observation(height, np.zeros(height.shape, np.uint8)))
+    f = args.pixel_size_m / net_px
+    h_res = Window.resample(height, f, nearest=False)
+    if args.segment:  # at the nets' pixel size, as in evaluation (the segmenter's thresholds are per pixel)
+        lab_res = DepthEdgeMasks().labels(Observation(h_res, np.zeros(h_res.shape, np.uint8)))
     else:
-        labels = read_labels(args.labels, height.shape)
-    if not (labels == args.target).any():
-        ids = [int(i) for i in np.unique(labels) if i]
-        raise InputError(f"--target {args.target}: not in the label image (ids present: {ids})")
-    rows, cols = np.nonzero(labels == args.target)
-    win = Window(height.shape, args.pixel_size_m / net_px, size, (rows.mean(), cols.mean()))
-    h_net, lab_net = win.apply(height, nearest=False), win.apply(labels, nearest=True)
-    if not (lab_net == args.target).any():
-        raise InputError(f"--target {args.target}: its mask vanished when resampled to {net_px * 1000:.2f} mm pixels")
+        lab_res = Window.resample(read_labels(args.labels, height.shape), f, nearest=True)
+    if args.save_labels:
+        import cv2
+
+        cv2.imwrite(str(args.save_labels), lab_res)
+    if args.target_pixel is not None:
+        r, c = args.target_pixel
+        if not (0 <= r < height.shape[0] and 0 <= c < height.shape[1]):
+            raise InputError(f"--target-pixel {r} {c}: outside the {height.shape} image")
+        target = int(lab_res[min(int((r + 0.5) * f), lab_res.shape[0] - 1), min(int((c + 0.5) * f),
+                                                                              lab_res.shape[1] - 1)])
+        if not target:
+            raise InputError(f"--target-pixel {r} {c}: on the table, not on an object's mask")
+    else:
+        target = args.target
+        if not (lab_res == target).any():
+            ids = [int(i) for i in np.unique(lab_res) if i]
+            raise InputError(f"--target {target}: not in the label image (ids present: {ids}; "
+                             f"--save-labels writes the image, --target-pixel picks a mask by a pixel)")
+    rows, cols = np.nonzero(lab_res == target)
+    win = Window(height.shape, f, size, (rows.mean(), cols.mean()))
+    h_net, lab_net = win.crop(h_res), win.crop(lab_res)
+    if not (lab_net == target).any():
+        raise InputError(f"target {target}: its mask vanished when resampled to {net_px * 1000:.2f} mm pixels")
     space = ActionSpace(image_size=size, workspace_m=size * net_px)
     grasp = EPGGraspModule(nets["graspnet"], nets["criticnet"], space, crop)
     policy = PushGraspPolicy(grasp, nets["pushnet"] if ps.max > 0 else None, space, sim_s.push_distance_m, ps.tau,
                              ps.max, ps.reach_m)
-    d = policy.decide(h_net, lab_net, args.target, args.pushes_done)
+    d = policy.decide(h_net, lab_net, target, args.pushes_done)
     out = d.as_dict()
     if d.kind in ("grasp", "push"):
         _, r, c = out.pop("index")
@@ -204,13 +239,14 @@ def act(args) -> dict:
         H, W = height.shape
         out.update(pixel={"row": ur, "col": uc}, x=((uc + 0.5) - W / 2) * args.pixel_size_m,
                    y=(H / 2 - (ur + 0.5)) * args.pixel_size_m, theta_deg=float(np.degrees(out["theta"])))
+    out["target"] = target
     out["settings"] = {"tau": ps.tau, "max_pushes": ps.max, "pushes_done": args.pushes_done,
                        "net_pixel_size_m": net_px, "resampled_by": win.f}
     if args.picture:
         from epg.report.draw import BLUE, draw_push, save_png
         from epg.report.episodes import episode_picture
 
-        img = episode_picture(space, h_net, lab_net, args.target, [], sim_s.push_distance_m,
+        img = episode_picture(space, h_net, lab_net, target, [], sim_s.push_distance_m,
                               d.grasp if d.kind == "grasp" else None, d.score >= ps.tau,
                               title=f"{d.kind} ({d.reason}), score {d.score:.2f}")
         if d.kind == "push":

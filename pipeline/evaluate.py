@@ -20,7 +20,8 @@ from epg.train.settings import TrainSettings
 from pipeline.common import stage_parser, tracked, write_json
 from pipeline.params import load_params, section
 
-LABELS = {"epg": "EPG", "epg_no_push": "EPG, no push", "epg_depth": "EPG, depth-only masks"}
+LABELS = {"epg": "EPG", "epg_no_push": "EPG, no push", "epg_depth": "EPG, depth-only masks",
+          "epg_sim": "EPG, exact masks"}
 
 
 def configs_for(task: str, es: EvalSettings, ps: PushSettings) -> list[Config]:
@@ -108,7 +109,7 @@ def _metrics(task: str, summary: dict, gain: dict | None, wall: float) -> dict:
 
 
 def _write_table(task: str, summary: dict, path: Path) -> None:
-    """Long-format rows for `dvc plots show` (one per configuration and object count / case)."""
+    """Long-format rows, one per configuration and object count (or case): for a spreadsheet or pandas."""
     cols = {"goal": ("gsr", "me"), "clearing": ("gsr", "dr"), "constrained": ("success",)}[task]
     lines = ["config,key," + ",".join(cols)]
     for config, by in summary.items():
@@ -129,9 +130,27 @@ def _pictures(traces: list, sim_s: SimSettings, folder: Path, per_config: int) -
         i = count[config] = count.get(config, 0) + 1
         if i > per_config:
             continue
+        if "pushes" not in tr:  # clearing: the scene at the start and at the end of the episode
+            save_png(folder / f"{config}_{i}.png", _clearing_pair(tr, f"{LABELS.get(config, config)}, {key} objects"))
+            continue
         img = episode_pair(sim_s.action_space, tr["start"], tr["pushes"], tr["end"], tr.get("grasp"),
                            tr.get("success", False), sim_s.push_distance_m, f"{LABELS.get(config, config)}, {key}")
         save_png(folder / f"{config}_{i}.png", img)
+
+
+def _clearing_pair(tr: dict, title: str) -> np.ndarray:
+    import cv2
+
+    from epg.report.draw import render_scene
+
+    imgs = []
+    for name, h in (("start", tr["start"]), ("end", tr["end"])):
+        img = render_scene(h, None, 4)
+        text = f"{title}: start" if name == "start" else f"end ({tr['end_reason']}): {tr['removed']} removed"
+        cv2.putText(img, text, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.42,
+                    (255, 255, 255), 1, cv2.LINE_AA)
+        imgs.append(img)
+    return np.concatenate([imgs[0], np.full((imgs[0].shape[0], 6, 3), 255, np.uint8), imgs[1]], axis=1)
 
 
 def _log_runs(task: str, summary: dict, settings: dict, params: dict) -> None:
@@ -145,6 +164,7 @@ def _log_runs(task: str, summary: dict, settings: dict, params: dict) -> None:
                     "masks": c["masks"], "max_pushes": str(c["max_pushes"]),
                     ("case" if task == "constrained" else "objects"): key}
             with tracked(f"evaluate_{task}", settings, True, tags):
+                mlflow.set_tag("mlflow.runName", f"evaluate_{task}:{config}:{key}")
                 flat = {}
                 for name, val in v.items():
                     if isinstance(val, dict) and "rate" in val:

@@ -28,9 +28,13 @@ def _load(path: Path) -> dict:
 
 
 def _revision() -> str:
+    """The commit, marked when the code or settings differ from it (the report must not claim a commit it is not)."""
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                              check=True).stdout.strip()
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                             check=True).stdout.strip()
+        dirty = subprocess.run(["git", "diff", "--quiet", "HEAD", "--", "epg", "pipeline", "dvc.yaml", "params.yaml"],
+                               capture_output=True).returncode != 0
+        return rev + (" with uncommitted changes" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
@@ -45,7 +49,9 @@ def main(argv: list[str] | None = None) -> None:
     reports = Path(args.reports)
     ev = {t: _load(reports / "evaluate" / t / "results.json") for t in ("goal", "clearing", "constrained")}
     stage_metrics = {s: _load(reports / s / "metrics.json") for s in STAGES}
+    # each task's own settings: a stage reruns on its own keys only, so the others' copies may be older
     es, push = ev["goal"]["settings"]["evaluate"], ev["goal"]["settings"]["push"]
+    es_clear, es_con = ev["clearing"]["settings"]["evaluate"], ev["constrained"]["settings"]["evaluate"]
     counts = list(es["object_counts"])
     figures = reports / "figures"
     figures.mkdir(parents=True, exist_ok=True)
@@ -78,10 +84,15 @@ def main(argv: list[str] | None = None) -> None:
         f"- Clutter tasks: {es['seeds']} seed(s) x round({es['targets_per_seed']} / objects) rounds per object count "
         f"({', '.join(f'{n}: {r}' for n, r in rounds.items())}); objects: `{es['objects']}`; masks: "
         f"{', '.join(es['masks'])} (the first is the main row). Paper: 4 seeds x round(300 / objects).",
-        f"- Clearing ends when the table is clear, after {es['clearing_max_failures']} failed grasps in a row, or "
-        f"after {es['clearing_actions_per_object']} x objects actions.",
-        f"- Constrained spaces: cases {es['constrained_cases']}, {es['constrained_iterations']} iterations each "
-        f"(layout seeds 0-{max(es['constrained_iterations'] - 1, 0)}).",
+        f"- Clearing ends when the table is clear, after {es_clear['clearing_max_failures']} failed grasps in a row, "
+        f"or after {es_clear['clearing_actions_per_object']} x objects actions; `push.max` caps the pushes between "
+        f"two grasps.",
+        f"- Constrained spaces: cases {es_con['constrained_cases']}, {es_con['constrained_iterations']} iterations "
+        f"each (layout seeds 0-{max(es_con['constrained_iterations'] - 1, 0)}).",
+        "- GSR pools the targets of all seeds (the paper averages per-seed GSRs; with equal rounds per seed the two "
+        "differ only as the seeds' target counts do; per-seed values are in `results.json`).",
+        "- Our main row uses the simulator's exact masks (the paper's EPG used SAM2 masks); the depth-only row is the "
+        "imperfect-mask variant. `push.tau` is our choice (the paper gives no value).",
         f"- Training data: {sm['collect'].get('labels', '?')} grasp labels; GraspNet validation AUC "
         f"{sm['train_grasp'].get('val_auc', float('nan')):.3f}; CriticNet validation AUC "
         f"{sm['train_critic'].get('val_auc', float('nan')):.3f}; PushNet {sm['train_push'].get('steps', 0)} "
@@ -112,9 +123,13 @@ def main(argv: list[str] | None = None) -> None:
     md += [
         "## Table II: clutter clearing (GSR and DR, %, without / with pushes)",
         "",
-        table_two(ev["clearing"], counts),
+        table_two(ev["clearing"], list(es_clear["object_counts"])),
         "",
-        table_two_counts(ev["clearing"], counts),
+        table_two_counts(ev["clearing"], list(es_clear["object_counts"])),
+        "",
+        "DR's interval treats objects as independent; they come in a few episodes each (an early end loses many "
+        "at once), so it is optimistic. A mask whose grasp failed without changing the scene is passed over until "
+        "something moves.",
         "",
         "## Table III: constrained spaces (successful iterations / iterations)",
         "",
@@ -122,7 +137,7 @@ def main(argv: list[str] | None = None) -> None:
         "`epg/sim/constrained.py`, where no grasp on the target succeeds before a push (checked by simulating "
         "every mask pixel x 18 orientations at layout seeds 0-2 in the tests).",
         "",
-        table_three(ev["constrained"], list(es["constrained_cases"])),
+        table_three(ev["constrained"], list(es_con["constrained_cases"])),
         "",
         "## Episodes",
         "",
@@ -132,6 +147,8 @@ def main(argv: list[str] | None = None) -> None:
         "Goal-conditioned, EPG:", "", _pictures(reports / "evaluate" / "goal" / "pictures", reports), "",
         "Constrained spaces, EPG:", "",
         _pictures(reports / "evaluate" / "constrained" / "pictures", reports), "",
+        "Clutter clearing with pushes, start and end:", "",
+        _pictures(reports / "evaluate" / "clearing" / "pictures", reports, 2), "",
         "## Training", "",
         "![GraspNet](train_grasp/curve.png) ![CriticNet](train_critic/curve.png) ![PushNet](train_push/curve.png)",
         "",

@@ -14,8 +14,11 @@ Protocols, as done here:
 - **Clutter clearing** (Table II): the same scenes; each step's target is the mask with GraspNet's highest grasp
   score; a grasp that lifts any object takes it out of the scene; objects pushed off the table are taken out and do
   not count as removed. An episode ends when the table is clear, after ``clearing_max_failures`` failed grasps in a
-  row, or after ``clearing_actions_per_object x n`` actions (the paper does not state its limit). GSR = successful
-  grasps / grasps, DR = objects removed / objects.
+  row, or after ``clearing_actions_per_object x n`` actions (the paper does not state its limit). ``push.max``
+  caps the pushes between two grasps (the target is chosen anew at every step, so a per-target count would bound
+  nothing). A mask whose grasp failed without changing the scene is passed over until something moves (the rule
+  is deterministic and would retry the same grasp). GSR = successful grasps / grasps, DR = objects removed /
+  objects.
 - **Constrained spaces** (Table III; on a real robot in the paper, here on ``epg.sim.constrained``'s eight layouts):
   iteration ``i`` of a case is layout seed ``i`` (rotation, box sizes, gaps); the target is the yellow box.
 
@@ -189,9 +192,11 @@ def clearing_round(ctx: Context, unit: Unit) -> dict:
     es = ctx.eval_settings
     n = unit.key
     sim.reset_scene(n, scene_seed(es.seed, n, unit.seed, unit.round), ctx.objects)
+    start = sim.observe().height_m if unit.trace else None
     c = dict(objects=n, removed=0, grasps=0, successes=0, pushes=0, fallen=0, actions=0)
     fails = since_grasp = 0
     futile: set = set()
+    failed_here: set = set()  # masks whose grasp just failed on this very scene: not chosen again until it changes
     end = "action limit"
     while c["actions"] < es.clearing_actions_per_object * n:
         if fails >= es.clearing_max_failures:
@@ -206,9 +211,10 @@ def clearing_round(ctx: Context, unit: Unit) -> dict:
             break
         obs = sim.observe()
         labels = masks.labels(obs)
-        target = policy.best_target(obs.height_m, labels, min_mask_px(sim.space))
+        choosable = np.where(np.isin(labels, list(failed_here)), 0, labels) if failed_here else labels
+        target = policy.best_target(obs.height_m, choosable, min_mask_px(sim.space))
         if not target:
-            end = "nothing visible"
+            end = "nothing visible" if not failed_here else "only failed masks left"
             break
         d = policy.decide(obs.height_m, labels, target, since_grasp, futile)
         c["actions"] += 1
@@ -221,14 +227,24 @@ def clearing_round(ctx: Context, unit: Unit) -> dict:
         r = sim.grasp(d.grasp.x, d.grasp.y, d.grasp.theta, target=None, obs=obs, execute=True)
         c["grasps"] += 1
         since_grasp, futile = 0, set()
+        # a failed grasp that left the scene as it was would be chosen again and fail again (the rule is
+        # deterministic): that mask waits until something in the scene moves
+        failed_here = failed_here | {target} if not r.success and unchanged(obs.height_m, sim.observe().height_m) \
+            else set()
         if r.success:
             c["successes"] += 1
             c["removed"] += 1
             fails = 0
         else:
             fails += 1
-    c["end"] = end
+    gone = sim.outside_workspace()  # what the last action pushed or knocked off the table
+    for k in gone:
+        sim.remove_object(k)
+    c["fallen"] += len(gone)
+    c["end"] = "cleared" if not sim.objects else end
     c["left"] = len(sim.objects)
+    if unit.trace:
+        c["trace"] = {"start": start, "end": sim.observe().height_m, "removed": c["removed"], "end_reason": c["end"]}
     return c
 
 
@@ -299,6 +315,6 @@ def task_units(task: str, configs: list[Config], es: EvalSettings) -> list[Unit]
             keys = [(n, s, r) for n in es.object_counts for s in range(es.seeds) for r in range(es.rounds(n))]
         step = max(1, len(keys) // max(es.pictures, 1))
         for j, (key, seed, rnd) in enumerate(keys):
-            trace = task != "clearing" and j % step == 0 and j // step < es.pictures
+            trace = j % step == 0 and j // step < es.pictures
             units.append(Unit(task, config, key, seed, rnd, trace=trace))
     return units

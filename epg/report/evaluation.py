@@ -32,8 +32,8 @@ PAPER_TABLE_III = {  # method: successes out of 10 per case 1..8 (real robot)
     "Wang et al. 2022": [6, 7, 6, 5, 3, 4, 4, 5],
     "Ours (EPG)": [10, 10, 9, 8, 7, 10, 9, 8],
 }
-ROW_NAMES = {"epg": "**ours: EPG**", "epg_no_push": "ours: EPG, no push", "epg_depth": "ours: EPG, depth-only masks",
-             "epg_sim": "ours: EPG, exact masks"}
+ROW_NAMES = {"epg": "**ours: EPG (exact masks)**", "epg_no_push": "ours: EPG, no push",
+             "epg_depth": "ours: EPG, depth-only masks", "epg_sim": "ours: EPG, exact masks"}
 
 
 def _pct(r: dict | None, ci: bool = True) -> str:
@@ -84,7 +84,7 @@ def table_two(clearing: dict, counts: list[int]) -> str:
         gsr = f"{_pct(a['gsr']) if a else '-'} / {_pct(b['gsr']) if b else '-'}"
         dr = f"{_pct(a['dr']) if a else '-'} / {_pct(b['dr']) if b else '-'}"
         cells.append(f"{gsr} | {dr}")
-    lines.append("| **ours: EPG** | " + " | ".join(cells) + " |")
+    lines.append("| **ours: EPG (exact masks)** | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

@@ -49,14 +49,21 @@ def test_labels_must_match_the_depth_image(scene):
         read_labels(scene / "labels.png", (10, 10))
 
 
-def test_window_maps_back_to_the_users_pixels():
-    win = Window((300, 400), 0.64, 128, (100.0, 250.0))
-    for r, c in ((0, 0), (64, 64), (127, 3)):
-        ur, uc = win.to_user(r, c)
-        # the window pixel's centre, resampled back: forward map of the user's point lands on the same pixel
-        assert (ur + 0.5) * 0.64 - 0.5 - win.r0 == pytest.approx(r) and (uc + 0.5) * 0.64 - 0.5 - win.c0 == \
-            pytest.approx(c)
-    assert 0 <= win.r0 <= 300 * 0.64 - 128 and 0 <= win.c0 <= 400 * 0.64 - 128
+@pytest.mark.parametrize("shape, f, where", [((300, 400), 0.64, (0.3, 0.6)), ((60, 80), 0.4, (0.3, 0.6)),
+                                             ((100, 90), 1.6, (0.9, 0.05))])
+def test_window_maps_back_to_the_users_pixels(shape, f, where):
+    """A marked blob of the user's image, resampled and cut out around it, maps back onto itself (the window is
+    cut from a larger image, padded in a smaller one, clamped at a corner)."""
+    img = np.zeros(shape, np.uint8)
+    r0, c0 = int(shape[0] * where[0]), int(shape[1] * where[1])
+    img[r0:r0 + 8, c0:c0 + 8] = 1
+    centre = ((r0 + 4) * f, (c0 + 4) * f)
+    win = Window(shape, f, 32 if f < 1 else 64, centre)
+    cut = win.crop(Window.resample(img, f, nearest=True))
+    rows, cols = np.nonzero(cut)
+    assert len(rows), "the blob must be inside the window"
+    ur, uc = win.to_user(rows.mean(), cols.mean())
+    assert ur == pytest.approx(r0 + 3.5, abs=0.6 / min(f, 1)) and uc == pytest.approx(c0 + 3.5, abs=0.6 / min(f, 1))
 
 
 def test_act_prints_an_action_and_draws_it(scene, tiny_checkpoints, capsys):
@@ -74,6 +81,28 @@ def test_act_prints_an_action_and_draws_it(scene, tiny_checkpoints, capsys):
     assert cv2.imread(str(scene / "act.png")).shape[0] == 32 * 4
     assert main([*args[:6], "--target", "9", *args[8:]]) == 2
     assert "ids present: [1, 2]" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("pixel_size", [0.005, 0.02])  # the image smaller than the window (padded), larger (cut)
+def test_a_grasp_lands_on_the_target_in_the_users_frame(scene, tiny_checkpoints, capsys, pixel_size):
+    params = scene / "params.yaml"
+    params.write_text(yaml.safe_dump({"sim": {"image_size": 32}, "push": {"tau": 0.0, "max": 5}}))  # always grasp
+    nets = [f"--{k}={v}" for k, v in tiny_checkpoints.items()]
+    assert main(["--depth", str(scene / "depth.npy"), "--pixel-size-m", str(pixel_size), "--target-pixel", "25",
+                 "34", "--labels", str(scene / "labels.png"), "--params", str(params), *nets]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["action"] == "grasp" and out["reason"] == "score >= tau" and out["target"] == 1
+    row, col = out["pixel"]["row"], out["pixel"]["col"]
+    tol = 0.5 * 0.0125 / pixel_size + 0.5  # half a net pixel, in the user's pixels
+    assert 20 - tol <= row <= 31 + tol and 30 - tol <= col <= 39 + tol  # on the target's mask
+    assert out["x"] == pytest.approx((col + 0.5 - 40) * pixel_size) and out["y"] == pytest.approx((30 - row - 0.5)
+                                                                                                  * pixel_size)
+
+
+def test_act_needs_the_runs_settings(scene, tiny_checkpoints, capsys):
+    assert main(["--depth", str(scene / "depth.npy"), "--pixel-size-m", "0.005", "--target", "1", "--segment",
+                 "--params", str(scene / "missing.yaml")]) == 2
+    assert "missing.yaml: no such file" in capsys.readouterr().err
 
 
 def test_act_runs_as_a_module_with_help():

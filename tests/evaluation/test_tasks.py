@@ -67,10 +67,31 @@ def test_clearing_counts_are_consistent(tiny_checkpoints):
     es = _settings()
     models = Models(tiny_checkpoints["graspnet"], tiny_checkpoints["criticnet"], tiny_checkpoints["pushnet"], 16)
     for r in run_units(task_units("clearing", _configs(), es), SIM, models, es):
-        assert r["removed"] == r["successes"] <= r["grasps"]
+        assert r["successes"] <= r["grasps"] and r["removed"] <= 4
         assert r["actions"] == r["grasps"] + r["pushes"] <= es.clearing_actions_per_object * 4
         assert r["removed"] + r["fallen"] + r["left"] == 4
-        assert r["end"] in ("cleared", "failures", "action limit", "nothing visible")
+        assert r["end"] in ("cleared", "failures", "action limit", "nothing visible", "only failed masks left")
+
+
+def test_an_evaluation_on_a_folder_of_own_objects(tiny_checkpoints, tmp_path):
+    """``evaluate.objects`` = a folder: the scenes are made of those objects only."""
+    box = [(x, y, z) for x in (0, 3) for y in (0, 5) for z in (0, 4)]
+    faces = "".join(f"f {a} {b} {c}\n" for a, b, c in ((1, 2, 4), (1, 4, 3), (5, 7, 8), (5, 8, 6), (1, 5, 6),
+                                                        (1, 6, 2), (3, 4, 8), (3, 8, 7), (1, 3, 7), (1, 7, 5),
+                                                        (2, 6, 8), (2, 8, 4)))
+    for name, k in (("a", 1.0), ("b", 2.0)):
+        (tmp_path / f"{name}.obj").write_text("".join(f"v {x * k} {y} {z}\n" for x, y, z in box) + faces)
+    es = _settings(objects=str(tmp_path), masks=("sim",))
+    models = Models(tiny_checkpoints["graspnet"], tiny_checkpoints["criticnet"], tiny_checkpoints["pushnet"], 16)
+    from epg.evaluation import tasks
+
+    results = list(run_units(task_units("goal", [Config("epg_no_push", "sim", 0, 0.5)], es), SIM, models, es))
+    assert results[0]["episodes"]  # targets were found in a pile of the folder's objects
+    tasks._init_worker(SIM, models, es.objects, es)  # look at the scene the worker built
+    ctx = tasks._CTX.pop("ctx")
+    ctx.sim.reset_scene(4, tasks.scene_seed(0, 4, 0, 0), es.objects)
+    assert {o.spec.name for o in ctx.sim.objects.values()} <= {"a", "b"}
+    ctx.sim.close()
 
 
 def test_constrained_targets_cannot_be_grasped_without_a_push(tiny_checkpoints):

@@ -1,0 +1,40 @@
+"""The generated report's tables: the paper's numbers beside ours, intervals, counts."""
+
+from epg.evaluation.results import summarize
+from epg.report.evaluation import push_gain_chart, table_one, table_three, table_two
+
+
+def _goal(config, key, successes, pushes):
+    return {"config": config, "key": key, "seed": 0, "round": 0,
+            "episodes": [{"object": i + 1, "success": bool(s), "lost": False, "grasps": 1, "pushes": p,
+                          "actions": p + 1} for i, (s, p) in enumerate(zip(successes, pushes, strict=True))]}
+
+
+def test_table_one_lays_out_the_papers_rows_and_ours_with_intervals():
+    goal = {"summary": summarize("goal", [_goal("epg", 10, [1, 1, 0, 1], [0, 2, 5, 1]),
+                                          _goal("epg_no_push", 10, [1, 0, 0, 1], [0, 0, 0, 0])])}
+    text = table_one(goal, [10, 15])
+    assert "| paper: Ours (EPG) | 97.0 | 77.6 | 95.1 | 69.0 |" in text
+    # ours: 3/4 = 75.0 % with its Wilson interval; ME = 4 grasps / 12 actions; no 15-object data: dashes
+    assert "| **ours: EPG (exact masks)** | 75.0 [30, 95] | 33.3 | - | - |" in text
+    assert "| ours: EPG, no push | 50.0 [15, 85] | 100.0 | - | - |" in text
+
+
+def test_table_two_shows_without_and_with_pushes():
+    rows = [{"config": c, "key": 10, "objects": 10, "removed": r, "grasps": g, "successes": r, "pushes": p,
+             "fallen": 0, "actions": g + p, "end": "cleared"} for c, r, g, p in (("epg_no_push", 6, 10, 0),
+                                                                                  ("epg", 9, 10, 4))]
+    text = table_two({"summary": summarize("clearing", rows)}, [10])
+    assert "| paper: Ours (EPG) | 83.0 / 97.5 | 69.2 / 93.9 |" in text
+    assert "| **ours: EPG (exact masks)** | 60.0 [31, 83] / 90.0 [60, 98] | 60.0 [31, 83] / 90.0 [60, 98] |" in text
+
+
+def test_table_three_counts_iterations_per_case(tmp_path):
+    rows = [{"config": "epg", "key": c, "success": s, "pushes": 1, "lost": False} for c, s in
+            ((1, True), (1, False), (2, True))]
+    text = table_three({"summary": summarize("constrained", rows)}, [1, 2])
+    assert "| paper (real robot): Ours (EPG) | 10/10 | 10/10 | 20/20 |" in text
+    assert "| **ours: EPG (exact masks)** (simulated) | 1/2 | 1/1 | 2/3 |" in text
+    push_gain_chart({"10": {"gain": 0.1, "ci95": [-0.05, 0.25]}, "25": {"gain": 0.2, "ci95": [0.05, 0.3]}},
+                    tmp_path / "gain.png")
+    assert (tmp_path / "gain.png").stat().st_size > 1000
