@@ -44,8 +44,9 @@ class EvalSettings:
         for name in ("seeds", "targets_per_seed", "clearing_max_failures", "clearing_actions_per_object"):
             if getattr(self, name) < 1:
                 raise ValueError(f"evaluate.{name} must be >= 1 (got {getattr(self, name)})")
-        if self.constrained_iterations < 0 or self.pictures < 0 or self.workers < 0:
-            raise ValueError("evaluate.constrained_iterations, evaluate.pictures and evaluate.workers must be >= 0")
+        for name in ("constrained_iterations", "pictures", "workers", "seed"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"evaluate.{name} must be >= 0 (got {getattr(self, name)})")
         if not self.masks or any(m not in MASK_SOURCES for m in self.masks):
             raise ValueError(f"evaluate.masks must be a non-empty list of {MASK_SOURCES} (got {list(self.masks)})")
         if any(not 1 <= c <= 8 for c in self.constrained_cases):

@@ -167,3 +167,10 @@ def test_bad_evaluation_settings_say_which_key():
     with pytest.raises(ValueError, match="evaluate.objects"):
         EvalSettings(objects="/no/such/folder").validate()
     assert EvalSettings().rounds(10) == 30 and EvalSettings().rounds(25) == 12
+
+
+def test_negative_keys_are_named():
+    with pytest.raises(ValueError, match=r"evaluate.seed must be >= 0 \(got -1\)"):
+        EvalSettings(seed=-1).validate()
+    with pytest.raises(ValueError, match="evaluate.pictures"):
+        EvalSettings(pictures=-2).validate()
