@@ -1,7 +1,7 @@
 """Run the trained EPG policy on one scene of your own: a top-down depth image and a target.
 
     python -m epg.act --depth scene.npy --pixel-size-m 0.002 --labels labels.png --target 3
-    python -m epg.act --depth scene.png --pixel-size-m 0.002 --segment --target 2 --picture action.png
+    python -m epg.act --depth scene.png --pixel-size-m 0.002 --segment --target-pixel 120 215 --picture action.png
 
 Input:
 - ``--depth``: a top-down depth image, ``.npy`` in metres or a 16-bit ``.png`` in millimetres (0 = no reading),
@@ -58,6 +58,8 @@ def read_depth(path: str | Path, is_height: bool = False) -> np.ndarray:
         if np.median(np.abs(finite)) > 20:
             raise InputError(f"--depth {path}: median {np.median(finite):.1f}: this looks like millimetres; a .npy "
                              f"depth image must be in metres (divide by 1000)")
+        if not is_height:
+            d[d <= 0] = np.nan  # a depth camera's "no reading" (0), as in a PNG
     elif path.suffix.lower() == ".png":
         raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         if raw is None:
@@ -71,6 +73,11 @@ def read_depth(path: str | Path, is_height: bool = False) -> np.ndarray:
         raise InputError(f"--depth {path}: use a .npy (metres) or a 16-bit .png (millimetres)")
     if is_height and np.nanmin(d) < -0.01:
         raise InputError(f"--depth {path}: --height given but the image has values down to {np.nanmin(d):.3f} m")
+    if is_height and np.nanmedian(d) > 0.15:
+        raise InputError(f"--depth {path}: --height given but the median is {np.nanmedian(d):.2f} m: this looks like "
+                         f"depth (distance from the camera), not height above the table; drop --height")
+    if np.isnan(d).all():
+        raise InputError(f"--depth {path}: no valid readings")
     return d.astype(np.float32)
 
 
@@ -138,8 +145,9 @@ class Window:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--depth", required=True)
+    ap = argparse.ArgumentParser(prog="python -m epg.act", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--depth", required=True, help=".npy in metres or 16-bit .png in millimetres; 0 = no reading")
     ap.add_argument("--pixel-size-m", type=float, required=True, help="pixel size on the table plane, metres")
     target = ap.add_mutually_exclusive_group(required=True)
     target.add_argument("--target", type=int, help="the target's id in the label image")
@@ -150,7 +158,8 @@ def main(argv: list[str] | None = None) -> int:
     masks.add_argument("--segment", action="store_true", help="segment with the depth-only segmenter")
     ap.add_argument("--height", action="store_true", help="--depth already holds heights above the table, metres")
     ap.add_argument("--table-depth-m", type=float, default=None, help="depth of the table (default: estimated)")
-    ap.add_argument("--pushes-done", type=int, default=0)
+    ap.add_argument("--pushes-done", type=int, default=0, help="pushes this target has had (the rule grasps at "
+                    "push.max)")
     ap.add_argument("--params", default="params.yaml", help="settings (push.tau, push.max, sim sizes)")
     for name, default in DEFAULT_MODELS.items():
         ap.add_argument(f"--{name}", default=default)
@@ -194,6 +203,9 @@ def act(args) -> dict:
     torch.set_num_threads(2)
     nets = {name: export_for_inference(load_checkpoint(getattr(args, name))[0]) for name in DEFAULT_MODELS}
     size = load_checkpoint(args.graspnet)[1].image_size
+    if size != sim_s.image_size:
+        raise InputError(f"--graspnet {args.graspnet} was trained on {size} px images but {args.params} has "
+                         f"sim.image_size {sim_s.image_size}: pass the params.yaml of the run that trained the nets")
     net_px = sim_s.workspace_m / sim_s.image_size
 
     depth = read_depth(args.depth, args.height)
@@ -218,6 +230,8 @@ def act(args) -> dict:
             raise InputError(f"--target-pixel {r} {c}: on the table, not on an object's mask")
     else:
         target = args.target
+        if target <= 0:
+            raise InputError(f"--target {target}: 0 is the table; give an object's id (or --target-pixel)")
         if not (lab_res == target).any():
             ids = [int(i) for i in np.unique(lab_res) if i]
             raise InputError(f"--target {target}: not in the label image (ids present: {ids}; "
@@ -240,6 +254,7 @@ def act(args) -> dict:
         out.update(pixel={"row": ur, "col": uc}, x=((uc + 0.5) - W / 2) * args.pixel_size_m,
                    y=(H / 2 - (ur + 0.5)) * args.pixel_size_m, theta_deg=float(np.degrees(out["theta"])))
     out["target"] = target
+    out["masks"] = int(len(np.unique(lab_net[lab_net > 0])))  # masks in the nets' window (a merge shows here)
     out["settings"] = {"tau": ps.tau, "max_pushes": ps.max, "pushes_done": args.pushes_done,
                        "net_pixel_size_m": net_px, "resampled_by": win.f}
     if args.picture:

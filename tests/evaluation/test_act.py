@@ -44,6 +44,28 @@ def test_bad_depth_images_say_what_is_wrong(tmp_path, make, message):
         read_depth(path)
 
 
+def test_zero_depth_is_no_reading_and_heights_are_checked(tmp_path):
+    d = np.full((8, 8), 0.7, np.float32)
+    d[0, :] = 0.0  # a depth camera's missing readings
+    np.save(tmp_path / "d.npy", d)
+    assert np.isnan(read_depth(tmp_path / "d.npy")[0]).all() and np.isfinite(read_depth(tmp_path / "d.npy")[1:]).all()
+    with pytest.raises(InputError, match="looks like depth"):
+        read_depth(tmp_path / "d.npy", is_height=True)
+
+
+def test_act_refuses_the_table_and_nets_of_another_size(scene, tiny_checkpoints, capsys):
+    nets = [f"--{k}={v}" for k, v in tiny_checkpoints.items()]
+    params = scene / "params.yaml"
+    params.write_text(yaml.safe_dump({"sim": {"image_size": 32}}))
+    base = ["--depth", str(scene / "depth.npy"), "--pixel-size-m", "0.005", "--labels", str(scene / "labels.png"),
+            *nets]
+    assert main([*base, "--target", "0", "--params", str(params)]) == 2
+    assert "0 is the table" in capsys.readouterr().err
+    params.write_text(yaml.safe_dump({"sim": {"image_size": 64}}))
+    assert main([*base, "--target", "1", "--params", str(params)]) == 2
+    assert "trained on 32 px images" in capsys.readouterr().err
+
+
 def test_labels_must_match_the_depth_image(scene):
     with pytest.raises(InputError, match="differs from the depth image"):
         read_labels(scene / "labels.png", (10, 10))
