@@ -20,6 +20,7 @@ from epg.train.settings import TrainSettings
 from pipeline.common import stage_parser, tracked, write_json
 from pipeline.params import load_params, section
 
+RATES = {"goal": ("gsr", "me"), "clearing": ("gsr", "dr"), "constrained": ("success",)}  # each task's rates
 LABELS = {"epg": "EPG", "epg_no_push": "EPG, no push", "epg_depth": "EPG, depth-only masks",
           "epg_sim": "EPG, exact masks"}
 
@@ -97,7 +98,7 @@ def _headline(task: str, v: dict) -> str:
 
 def _metrics(task: str, summary: dict, gain: dict | None, wall: float) -> dict:
     """Nested metrics for `dvc metrics show` / `dvc exp show`: {config: {key: {gsr, me | dr | success}}}."""
-    keys = {"goal": ("gsr", "me"), "clearing": ("gsr", "dr"), "constrained": ("success",)}[task]
+    keys = RATES[task]
     m: dict = {"wall_s": wall}
     for config, by in summary.items():
         m[config] = {key: {k: v[k]["rate"] for k in keys} for key, v in by.items()}
@@ -110,7 +111,7 @@ def _metrics(task: str, summary: dict, gain: dict | None, wall: float) -> dict:
 
 def _write_table(task: str, summary: dict, path: Path) -> None:
     """Long-format rows, one per configuration and object count (or case): for a spreadsheet or pandas."""
-    cols = {"goal": ("gsr", "me"), "clearing": ("gsr", "dr"), "constrained": ("success",)}[task]
+    cols = RATES[task]
     lines = ["config,key," + ",".join(cols)]
     for config, by in summary.items():
         for key, v in by.items():

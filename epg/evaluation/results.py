@@ -70,7 +70,7 @@ def newcombe(k1: int, n1: int, k2: int, n2: int) -> tuple[float, float]:
 def push_gain(results: list[dict], with_push: str = "epg", without: str = "epg_no_push") -> dict:
     """Per object count: GSR with pushes minus GSR without, its interval, and the paired counts (the same targets:
     same scenes, same masks): freed only with pushes / lost only with pushes, with the exact sign-test p-value."""
-    from math import comb
+    from epg.evaluation.push_gain import paired_counts
 
     by = {}
     for r in results:
@@ -82,10 +82,9 @@ def push_gain(results: list[dict], with_push: str = "epg", without: str = "epg_n
     for n, pairs in sorted(by.items()):
         both = [v for v in pairs.values() if with_push in v and without in v]
         k1, k2, m = sum(v[with_push] for v in both), sum(v[without] for v in both), len(both)
-        a = sum(v[with_push] and not v[without] for v in both)
-        b = sum(v[without] and not v[with_push] for v in both)
-        lo = min(a, b)
-        p = min(1.0, 2 * sum(comb(a + b, i) for i in range(lo + 1)) / 2 ** (a + b)) if a + b else 1.0
+        paired = paired_counts([{c: {"success": v[c]} for c in (with_push, without)} for v in both], with_push,
+                               without)
+        a, b, p = paired[f"{with_push}_only"], paired[f"{without}_only"], paired["sign_test_p"]
         out[str(n)] = {"gain": (k1 - k2) / m if m else None, "ci95": list(newcombe(k1, m, k2, m)), "targets": m,
                        "gsr_with": k1 / m if m else None, "gsr_without": k2 / m if m else None,
                        "only_with_push": a, "only_without_push": b, "sign_test_p": p}

@@ -38,6 +38,7 @@ import numpy as np
 from epg.evaluation.settings import EvalSettings
 from epg.policy.decision import PushGraspPolicy
 from epg.policy.episodes import mask_of
+from epg.policy.imagination import _sim_label_under
 
 EVAL_SEED = 424242  # evaluation scenes never use training seeds (collection: 0-based SeedSequence streams)
 MIN_MASK_M2 = 1e-4  # masks under 1 cm^2 (objects almost hidden) are not targets: 10 px at 128 px, as in collection
@@ -80,8 +81,7 @@ class Models:
 class Context:
     sim: object
     models: dict
-    objects: str  # object set of the clutter scenes
-    eval_settings: EvalSettings
+    eval_settings: EvalSettings  # its ``objects`` is the object set of the clutter scenes
     policies: dict = field(default_factory=dict)
 
 
@@ -111,12 +111,6 @@ def policy_for(ctx: Context, config: Config) -> PushGraspPolicy:
 
 
 # ------------------------------------------------------------------------------------------------------ episodes
-def _sim_object_under(sim_labels: np.ndarray, mask: np.ndarray) -> int:
-    ids, counts = np.unique(sim_labels[mask], return_counts=True)
-    keep = ids > 0
-    return int(ids[keep][np.argmax(counts[keep])]) if keep.any() else 0
-
-
 def target_episode(sim, policy: PushGraspPolicy, masks, obs, labels: np.ndarray, obj: int,
                    trace: bool = False) -> dict:
     """Push the simulator's object ``obj`` until the rule grasps, then try the grasp (a trial: the caller restores
@@ -161,13 +155,14 @@ def unchanged(before: np.ndarray, after: np.ndarray, tol_m: float = STILL_M) -> 
 
 def goal_round(ctx: Context, unit: Unit) -> dict:
     sim, policy, masks = ctx.sim, policy_for(ctx, unit.config), mask_source(unit.config.masks)
-    sim.reset_scene(unit.key, scene_seed(ctx.eval_settings.seed, unit.key, unit.seed, unit.round), ctx.objects)
-    obs, labels = sim.observe(), None
+    es = ctx.eval_settings
+    sim.reset_scene(unit.key, scene_seed(es.seed, unit.key, unit.seed, unit.round), es.objects)
+    obs = sim.observe()
     labels = masks.labels(obs)
     targets: list[int] = []
     ids, counts = np.unique(labels[labels > 0], return_counts=True)
     for k in ids[counts >= min_mask_px(sim.space)]:
-        obj = _sim_object_under(obs.label, labels == k)
+        obj = _sim_label_under(obs.label, labels == k)
         if obj and obj not in targets:
             targets.append(obj)
     state = sim.save_state()
@@ -191,7 +186,7 @@ def clearing_round(ctx: Context, unit: Unit) -> dict:
     sim, policy, masks = ctx.sim, policy_for(ctx, unit.config), mask_source(unit.config.masks)
     es = ctx.eval_settings
     n = unit.key
-    sim.reset_scene(n, scene_seed(es.seed, n, unit.seed, unit.round), ctx.objects)
+    sim.reset_scene(n, scene_seed(es.seed, n, unit.seed, unit.round), es.objects)
     start = sim.observe().height_m if unit.trace else None
     c = dict(objects=n, removed=0, grasps=0, successes=0, pushes=0, fallen=0, actions=0)
     fails = since_grasp = 0
@@ -267,7 +262,7 @@ RUNNERS = {"goal": goal_round, "clearing": clearing_round, "constrained": constr
 _CTX: dict = {}
 
 
-def _init_worker(sim_settings, models: Models, objects: str, eval_settings: EvalSettings) -> None:
+def _init_worker(sim_settings, models: Models, eval_settings: EvalSettings) -> None:
     import torch
 
     from epg.models.checkpoint import export_for_inference, load_checkpoint
@@ -278,7 +273,7 @@ def _init_worker(sim_settings, models: Models, objects: str, eval_settings: Eval
     for name in ("graspnet", "criticnet", "pushnet"):
         path = getattr(models, name)
         nets[name] = export_for_inference(load_checkpoint(path)[0]) if path else None
-    _CTX["ctx"] = Context(PushGraspSim(sim_settings), nets, objects, eval_settings)
+    _CTX["ctx"] = Context(PushGraspSim(sim_settings), nets, eval_settings)
 
 
 def _run(unit: Unit) -> dict:
@@ -291,7 +286,7 @@ def run_units(units: list[Unit], sim_settings, models: Models, eval_settings: Ev
               workers: int = 1) -> Iterator[dict]:
     """Yield each unit's result, in the order of ``units``, from ``workers`` processes."""
     if workers <= 1 or len(units) <= 1:
-        _init_worker(sim_settings, models, eval_settings.objects, eval_settings)
+        _init_worker(sim_settings, models, eval_settings)
         try:
             for u in units:
                 yield _run(u)
@@ -300,7 +295,7 @@ def run_units(units: list[Unit], sim_settings, models: Models, eval_settings: Ev
         return
     ctx = mp.get_context("fork")
     with ctx.Pool(min(workers, len(units)), initializer=_init_worker,
-                  initargs=(sim_settings, models, eval_settings.objects, eval_settings)) as pool:
+                  initargs=(sim_settings, models, eval_settings)) as pool:
         yield from pool.imap(_run, units, chunksize=1)
 
 

@@ -87,9 +87,9 @@ def test_an_evaluation_on_a_folder_of_own_objects(tiny_checkpoints, tmp_path):
 
     results = list(run_units(task_units("goal", [Config("epg_no_push", "sim", 0, 0.5)], es), SIM, models, es))
     assert results[0]["episodes"]  # targets were found in a pile of the folder's objects
-    tasks._init_worker(SIM, models, es.objects, es)  # look at the scene the worker built
+    tasks._init_worker(SIM, models, es)  # look at the scene the worker built
     ctx = tasks._CTX.pop("ctx")
-    ctx.sim.reset_scene(4, tasks.scene_seed(0, 4, 0, 0), es.objects)
+    ctx.sim.reset_scene(4, tasks.scene_seed(0, 4, 0, 0), ctx.eval_settings.objects)
     assert {o.spec.name for o in ctx.sim.objects.values()} <= {"a", "b"}
     ctx.sim.close()
 
