@@ -148,6 +148,10 @@ baselines:
   mixed_push_steps: 150
   seed: 0
   threads: 2
+executor:
+  kind: pool
+  address: null
+  max_retries: 3
 evaluate:
   object_counts:
   - 10

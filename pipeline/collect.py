@@ -11,6 +11,7 @@ from tqdm import tqdm
 
 from epg.data.collect import CollectSettings, iter_scenes, to_batch
 from epg.data.store import GraspStore, GraspStoreWriter
+from epg.execution import ExecutorSettings
 from epg.report.data_report import write_data_report
 from epg.sim.config import SimSettings
 from epg.sim.objects import catalog
@@ -52,7 +53,8 @@ def main(argv: list[str] | None = None) -> None:
     params = load_params(args.params)
     sim_s = section(params, "sim", SimSettings)
     cs = section(params, "collect", CollectSettings)
-    settings = {"sim": asdict(sim_s), "collect": asdict(cs)}
+    ex = section(params, "executor", ExecutorSettings)
+    settings = {"sim": asdict(sim_s), "collect": asdict(cs)}  # what the store holds (not how it was run)
     settings["collect"].pop("workers")  # the result does not depend on it, so resuming with other workers is fine
     settings["collect"].pop("commit_every")
     settings["code_sha256"] = code_fingerprint()  # a store made by other simulator code is not resumed
@@ -68,7 +70,7 @@ def main(argv: list[str] | None = None) -> None:
     with tracked("collect", settings, not args.no_mlflow) as run:
         bar = tqdm(total=cs.n_scenes, initial=start, unit="scene", desc="collect", dynamic_ncols=True)
         pending = []
-        for scene_id, result in iter_scenes(sim_s, cs, start):
+        for scene_id, result in iter_scenes(sim_s, cs, start, ex):
             pending.append(result)
             if len(pending) >= cs.commit_every or scene_id == cs.n_scenes - 1:
                 writer.append(to_batch(pending, cs.rgb))

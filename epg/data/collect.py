@@ -7,7 +7,6 @@ angle uniform over [0, pi). The paper does not state its distribution; sampling 
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -15,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from epg.data.store import GRASP_REASONS, MAX_OBJECTS, Batch
+from epg.execution import ExecutorSettings, run_ordered
 from epg.sim.config import SimSettings
 from epg.sim.objects import catalog
 
@@ -144,17 +144,12 @@ def _run_scene(scene_id: int) -> tuple[int, dict]:
     return scene_id, collect_scene(_WORKER["sim"], _WORKER["cs"], scene_id)
 
 
-def iter_scenes(sim_settings: SimSettings, cs: CollectSettings, start: int) -> Iterator[tuple[int, dict]]:
-    """Yield (scene_id, arrays) for scenes start..n_scenes-1, in order, from cs.n_workers processes."""
-    ids = range(start, cs.n_scenes)
-    if cs.n_workers == 1:
-        _init_worker(sim_settings, cs)
-        for i in ids:
-            yield _run_scene(i)
-        return
-    ctx = mp.get_context("fork")
-    with ctx.Pool(cs.n_workers, initializer=_init_worker, initargs=(sim_settings, cs)) as pool:
-        yield from pool.imap(_run_scene, ids, chunksize=1)
+def iter_scenes(sim_settings: SimSettings, cs: CollectSettings, start: int,
+                executor: ExecutorSettings | None = None) -> Iterator[tuple[int, dict]]:
+    """Yield (scene_id, arrays) for scenes start..n_scenes-1, in order, from cs.n_workers workers (the local pool
+    or Ray: ``executor``); each scene draws from its own seed stream, so the arrays do not depend on either."""
+    yield from run_ordered(_run_scene, range(start, cs.n_scenes), cs.workers, _init_worker, (sim_settings, cs),
+                           executor)
 
 
 def to_batch(results: list[dict], rgb: bool) -> Batch:

@@ -29,13 +29,14 @@ uses the simulator's object id, which a real robot would not have.
 
 from __future__ import annotations
 
-import multiprocessing as mp
+import os
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from epg.evaluation.settings import EvalSettings
+from epg.execution import ExecutorSettings, run_ordered
 from epg.policy.decision import PushGraspPolicy
 from epg.policy.episodes import mask_of
 from epg.policy.imagination import _sim_label_under
@@ -77,6 +78,14 @@ class Models:
     pushnet: str | None
     critic_crop_px: int
     baselines: tuple[tuple[str, str], ...] = ()  # (name, checkpoint path): epg.baselines.rows.BASELINE_NETS
+
+    def absolute(self) -> Models:
+        """The same paths made absolute: a Ray worker does not run in the stage's directory."""
+        def ab(p: str | None) -> str | None:
+            return p if p is None or "://" in p else os.path.abspath(p)
+
+        return replace(self, graspnet=ab(self.graspnet), criticnet=ab(self.criticnet), pushnet=ab(self.pushnet),
+                       baselines=tuple((n, ab(p)) for n, p in self.baselines))
 
 
 @dataclass
@@ -293,20 +302,15 @@ def _run(unit: Unit) -> dict:
 
 
 def run_units(units: list[Unit], sim_settings, models: Models, eval_settings: EvalSettings,
-              workers: int = 1) -> Iterator[dict]:
-    """Yield each unit's result, in the order of ``units``, from ``workers`` processes."""
-    if workers <= 1 or len(units) <= 1:
-        _init_worker(sim_settings, models, eval_settings)
-        try:
-            for u in units:
-                yield _run(u)
-        finally:
-            _CTX.pop("ctx").sim.close()
-        return
-    ctx = mp.get_context("fork")
-    with ctx.Pool(min(workers, len(units)), initializer=_init_worker,
-                  initargs=(sim_settings, models, eval_settings)) as pool:
-        yield from pool.imap(_run, units, chunksize=1)
+              workers: int = 1, executor: ExecutorSettings | None = None) -> Iterator[dict]:
+    """Yield each unit's result, in the order of ``units``, from ``workers`` workers (0: all cores) of the local
+    pool or of Ray (``executor``)."""
+    yield from run_ordered(_run, units, workers, _init_worker, (sim_settings, models.absolute(), eval_settings),
+                           executor, teardown=_close_worker)
+
+
+def _close_worker() -> None:
+    _CTX.pop("ctx").sim.close()
 
 
 def task_units(task: str, configs: list[Config], es: EvalSettings) -> list[Unit]:

@@ -149,6 +149,11 @@ baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulato
   # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
   threads: 2
 
+executor:                  # where collect and evaluation run their tasks (epg/execution.py); results do not depend on it
+  kind: pool               # pool: local worker processes; ray: Ray tasks (README: "Running the paper profile on a cluster")
+  address: null            # Ray cluster, e.g. auto or ray://head:10001; null: $RAY_ADDRESS, else a local Ray of `workers` CPUs
+  max_retries: 3           # Ray: reruns of a task lost with its worker or node
+
 evaluate:                  # the paper's simulated tasks (Tables I-III) with the trained policy; push.tau, push.max
                            # and push.reach_m come from the push section
   object_counts: [10, 15, 20, 25]

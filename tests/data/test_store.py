@@ -24,7 +24,7 @@ SMALL = {"profile": "default",
 def _collect(tmp_path: Path, name: str, overrides: dict | None = None, wait: bool = True):
     params = {k: dict(v) if isinstance(v, dict) else v for k, v in SMALL.items()}
     for sec, vals in (overrides or {}).items():
-        params[sec].update(vals)
+        params.setdefault(sec, {}).update(vals)
     pfile = tmp_path / f"{name}.yaml"
     pfile.write_text(yaml.safe_dump(params))
     cmd = [sys.executable, "-m", "pipeline.collect", "--params", str(pfile), "--out", str(tmp_path / f"{name}.zarr"),
@@ -110,6 +110,25 @@ def test_killed_collection_resumes_without_losing_or_repeating_a_scene(reference
     assert b.attrs["committed"] == a.attrs["committed"]
     for name in ARRAYS:
         assert np.array_equal(a[name][:], b[name][:]), name
+
+
+def test_ray_gives_the_pools_store_even_when_a_worker_is_killed_mid_collection(reference, tmp_path):
+    """Collection on a local Ray of 2 CPUs, one of its workers SIGKILLed inside a scene: Ray reruns that scene and
+    the store is byte-identical to the pool's (so DVC's hash is the same)."""
+    import psutil
+
+    proc = _collect(tmp_path, "ray", {"collect": {"workers": 2}, "executor": {"kind": "ray"}}, wait=False)
+    killed, deadline = None, time.time() + 120
+    while killed is None and proc.poll() is None and time.time() < deadline:
+        for p in psutil.process_iter(["cmdline"]):
+            if " ".join(p.info["cmdline"] or []).startswith("ray::_ray_task"):  # a worker inside a scene
+                os.kill(p.pid, signal.SIGKILL)
+                killed = p.pid
+                break
+        time.sleep(0.02)
+    assert proc.wait(timeout=300) == 0
+    assert killed is not None, "the collection finished before a Ray worker could be killed"
+    assert _tree_md5(tmp_path / "ray.zarr") == _tree_md5(reference)
 
 
 def test_reader_names_the_array_of_a_truncated_store(reference, tmp_path):

@@ -6,6 +6,7 @@ import pytest
 from epg.evaluation.results import newcombe, push_gain, summarize
 from epg.evaluation.settings import EvalSettings
 from epg.evaluation.tasks import Config, Models, run_units, task_units
+from epg.execution import ExecutorSettings
 from epg.policy.decision import PushGraspPolicy
 from epg.policy.grasping import GraspChoice
 from epg.sim.config import SimSettings
@@ -34,13 +35,14 @@ def _strip(results):
 
 
 @pytest.mark.parametrize("task", ["goal", "clearing", "constrained"])
-def test_results_do_not_depend_on_the_number_of_workers(tiny_checkpoints, task):
+def test_results_do_not_depend_on_the_number_of_workers_or_the_executor(tiny_checkpoints, task):
     es = _settings()
     models = Models(tiny_checkpoints["graspnet"], tiny_checkpoints["criticnet"], tiny_checkpoints["pushnet"], 16)
     units = task_units(task, [*_configs(), Config("epg_depth", "depth", 2, 1.0)], es)
     one = _strip(list(run_units(units, SIM, models, es, workers=1)))
     two = _strip(list(run_units(units, SIM, models, es, workers=2)))
-    assert one == two
+    ray = _strip(list(run_units(units, SIM, models, es, workers=2, executor=ExecutorSettings(kind="ray"))))
+    assert one == two == ray
     assert [(r["config"], r["key"]) for r in one] == [(u.config.name, u.key) for u in units]
 
 

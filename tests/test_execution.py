@@ -1,0 +1,66 @@
+"""The executors: the local pool and Ray give the same results in the same order; a Ray task lost with its
+worker is rerun; bad settings are named."""
+
+import os
+import signal
+import threading
+import time
+
+import pytest
+
+from epg.execution import ExecutorSettings, run_ordered
+from epg.settings import from_mapping
+
+_STATE: dict = {}
+
+
+def _init(offset: int) -> None:
+    _STATE["offset"] = offset
+    _STATE["pid"] = os.getpid()
+
+
+def _task(i: int) -> tuple[int, int]:
+    time.sleep(0.05 * (i % 3))  # uneven task times: results must still come back in task order
+    return i, i * i + _STATE["offset"]
+
+
+def _slow_task(i: int) -> tuple[int, int]:
+    time.sleep(0.6)
+    return i, os.getpid()
+
+
+@pytest.mark.parametrize("kind,workers", [("pool", 1), ("pool", 2), ("ray", 1), ("ray", 2)])
+def test_results_come_back_in_task_order_with_the_worker_state(kind, workers):
+    out = list(run_ordered(_task, range(9), workers, _init, (7,), ExecutorSettings(kind=kind)))
+    assert out == [(i, i * i + 7) for i in range(9)]
+
+
+def test_a_ray_task_lost_with_its_worker_is_rerun():
+    import psutil
+
+    killed = []
+
+    def kill_a_busy_worker():
+        deadline = time.time() + 60
+        while time.time() < deadline and not killed:
+            for p in psutil.process_iter(["cmdline"]):
+                if " ".join(p.info["cmdline"] or []).startswith("ray::_ray_task"):  # a worker inside a task
+                    os.kill(p.pid, signal.SIGKILL)
+                    killed.append(p.pid)
+                    break
+            time.sleep(0.05)
+
+    threading.Thread(target=kill_a_busy_worker, daemon=True).start()
+    out = list(run_ordered(_slow_task, range(6), 2, _init, (0,), ExecutorSettings(kind="ray", max_retries=2)))
+    assert killed, "no Ray worker was seen running a task"
+    assert [i for i, _ in out] == list(range(6))  # every task, once, in order: the lost one was rerun
+    assert len({pid for _, pid in out}) >= 2
+
+
+def test_bad_executor_settings_are_named():
+    with pytest.raises(ValueError, match="executor.kind"):
+        from_mapping(ExecutorSettings, {"kind": "dask"}, "params.yaml: executor")
+    with pytest.raises(ValueError, match="executor.max_retries"):
+        from_mapping(ExecutorSettings, {"max_retries": -1}, "params.yaml: executor")
+    with pytest.raises(ValueError, match="unknown key"):
+        from_mapping(ExecutorSettings, {"adress": "auto"}, "params.yaml: executor")
