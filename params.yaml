@@ -77,6 +77,9 @@ train_grasp:
   - 15
   closed_loop_scenes: 4
   accelerator: auto
+  strategy: auto
+  devices: 1
+  num_nodes: 1
   seed: 0
   weight_decay: 1.0e-05
   max_labels_per_crop: 256
@@ -92,6 +95,9 @@ train_critic:
   crop_px: 48
   closed_loop_scenes: 0
   accelerator: auto
+  strategy: auto
+  devices: 1
+  num_nodes: 1
   seed: 0
   weight_decay: 1.0e-05
   max_labels_per_crop: 256

@@ -68,10 +68,11 @@ def training_run(stage: str, args, params: dict, settings: dict, train_settings,
 
     Usage: ``with training_run(...) as t: t.metrics.update(...)``.
     """
-    from epg.train.fit import fit, seed_everything
+    from epg.train.fit import fit, is_rank_zero, seed_everything
 
     reports = Path(args.reports)
-    with tracked(stage, settings, not args.no_mlflow, {"profile": str(params.get("profile", "default"))}) as run:
+    tags = {"profile": str(params.get("profile", "default"))}
+    with tracked(stage, settings, not args.no_mlflow and is_rank_zero(), tags) as run:
         seed_everything(train_settings.seed)  # before the net is built: its initial weights are seeded too
         module = make_module()
         result = fit(module, data, train_settings, model_settings, Path(args.out), reports / "curve.csv",

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import lightning as L
@@ -43,15 +42,27 @@ class GraspDataModule(L.LightningDataModule):
             what = "observations" if kind == "grasp" and not s.crop_px else "grasps"
             raise ValueError(f"{store}: the {'training' if n == 0 else 'validation'} split has no {what}; "
                              f"collect more scenes or change val_fraction")
-        steps = s.steps_per_epoch or math.ceil(n / s.batch_size)  # 0: one pass, a permutation per epoch
-        self.train_sampler = EpochSampler(n, steps * s.batch_size if s.steps_per_epoch else n, s.seed)
+        self.n_train = n
+        self.train_sampler = self.sampler_for(0, 1)
         self.val_items = val_items.tolist()
+
+    def sampler_for(self, rank: int, world: int) -> EpochSampler:
+        """The training sampler of one DDP rank: ``steps_per_epoch`` batches per rank (0: one pass over the
+        training set per epoch, shared out between the ranks), drawn from the single-device stream."""
+        s, n = self.s, self.n_train
+        length = s.steps_per_epoch * s.batch_size * world if s.steps_per_epoch else n
+        if length < world:
+            raise ValueError(f"{world} DDP ranks but the training split has only {n} items")
+        return EpochSampler(n, length, s.seed, rank, world)
 
     def _loader(self, ds, sampler) -> DataLoader:
         return DataLoader(ds, batch_size=self.s.batch_size, sampler=sampler, num_workers=self.s.num_workers,
                           persistent_workers=self.s.num_workers > 0)
 
     def train_dataloader(self) -> DataLoader:
+        trainer = getattr(self, "trainer", None)
+        if trainer is not None and trainer.world_size > 1:  # DDP: this rank's share (Lightning does not re-wrap it)
+            self.train_sampler = self.sampler_for(trainer.global_rank, trainer.world_size)
         return self._loader(self.train_ds, self.train_sampler)
 
     def val_dataloader(self) -> DataLoader:

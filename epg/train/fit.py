@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 import time
 from pathlib import Path
 
@@ -15,6 +16,12 @@ from lightning.pytorch.callbacks import TQDMProgressBar
 from epg.devices import resolve_device
 from epg.models.checkpoint import save_checkpoint
 from epg.report.curves import plot_curves
+
+
+def is_rank_zero() -> bool:
+    """False in the extra processes of a DDP run (started by Lightning, torchrun or SLURM): they train, and
+    leave the MLflow run, the checkpoint and the reports to rank 0."""
+    return all(os.environ.get(k, "0") == "0" for k in ("RANK", "LOCAL_RANK", "NODE_RANK", "SLURM_PROCID"))
 
 
 def seed_everything(seed: int) -> None:
@@ -29,7 +36,7 @@ class LastGoodCheckpoint(L.Callback):
         self.path, self.settings, self.saved = Path(path), settings, 0
 
     def on_validation_end(self, trainer, module) -> None:
-        if trainer.sanity_checking or module.nan_stop or not module.history:
+        if trainer.sanity_checking or module.nan_stop or not module.history or trainer.global_rank != 0:
             return
         if not all(math.isfinite(v) for k, v in module.history[-1].items() if k.startswith("val_") and k != "val_auc"):
             return
@@ -53,13 +60,17 @@ def fit(module, data: L.LightningDataModule, settings, model_settings, checkpoin
     # the tqdm bar (not rich's) also shows progress when the output goes to a log file
     bar = TQDMProgressBar(refresh_rate=10)
     device = resolve_device(settings.accelerator)
-    trainer = L.Trainer(max_epochs=settings.epochs, accelerator="gpu" if device.type == "cuda" else "cpu", devices=1,
+    trainer = L.Trainer(max_epochs=settings.epochs, accelerator="gpu" if device.type == "cuda" else "cpu",
+                        devices=settings.devices, num_nodes=settings.num_nodes, strategy=settings.strategy,
+                        use_distributed_sampler=False,  # the datamodule shares each epoch out between the ranks
                         logger=logger,
                         callbacks=[saver, bar], enable_checkpointing=False, num_sanity_val_steps=0,
                         log_every_n_steps=10, enable_model_summary=False, default_root_dir=str(checkpoint.parent))
     t0 = time.time()
     trainer.fit(module, datamodule=data)
     wall = time.time() - t0
+    if trainer.global_rank != 0:  # a DDP rank Lightning started: rank 0 writes the checkpoint and the reports
+        raise SystemExit(0)
     if saver.saved == 0:
         raise RuntimeError(f"training produced no finite validation: no checkpoint written to {checkpoint}")
     curve_csv.parent.mkdir(parents=True, exist_ok=True)

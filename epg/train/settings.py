@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+STRATEGIES = ("auto", "ddp")
+
 
 @dataclass(frozen=True)
 class TrainSettings:
@@ -35,6 +37,14 @@ class TrainSettings:
     """torch CPU threads."""
     accelerator: str = "auto"
     """Where to train: "auto" (a CUDA GPU where there is one, else the CPU), "cpu" or "gpu"."""
+    strategy: str = "auto"
+    """Lightning's strategy: "auto" (one device) or "ddp" (one process per device, gradients averaged; on CPU
+    processes too). Each rank trains on its own share of every epoch (epg/train/sampling.py)."""
+    devices: int = 1
+    """Devices (GPUs, or CPU processes) per node."""
+    num_nodes: int = 1
+    """Machines; each is started with the same command and Lightning's or the cluster's rank variables
+    (MASTER_ADDR, MASTER_PORT, NODE_RANK; SLURM and torchrun set them)."""
 
     def validate(self) -> TrainSettings:
         for name in ("epochs", "batch_size", "max_labels_per_crop", "threads"):
@@ -48,6 +58,12 @@ class TrainSettings:
 
         if self.accelerator not in ACCELERATORS:
             raise ValueError(f"accelerator must be one of {ACCELERATORS} (got {self.accelerator!r})")
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {STRATEGIES} (got {self.strategy!r})")
+        if self.devices < 1 or self.num_nodes < 1:
+            raise ValueError(f"devices and num_nodes must be >= 1 (got {self.devices}, {self.num_nodes})")
+        if self.strategy == "auto" and self.devices * self.num_nodes > 1:
+            raise ValueError(f"devices={self.devices}, num_nodes={self.num_nodes} need strategy: ddp")
         if self.lr <= 0:
             raise ValueError(f"lr must be positive (got {self.lr})")
         return self

@@ -75,6 +75,9 @@ train_grasp:
   closed_loop_counts: [5, 10, 15]
   closed_loop_scenes: 4
   accelerator: auto       # auto: a GPU where there is one, else the CPU; or cpu, gpu
+  strategy: auto           # auto: one device; ddp: one process per device (README: "Running the paper profile on a cluster")
+  devices: 1               # per node: GPUs, or CPU processes
+  num_nodes: 1
   seed: 0
   # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
   weight_decay: 1.0e-05
@@ -92,6 +95,9 @@ train_critic:
   crop_px: 48
   closed_loop_scenes: 0
   accelerator: auto
+  strategy: auto
+  devices: 1
+  num_nodes: 1
   seed: 0
   # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
   weight_decay: 1.0e-05
