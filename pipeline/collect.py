@@ -65,7 +65,10 @@ def main(argv: list[str] | None = None) -> None:
         print(f"[collect] resuming {args.out} at scene {start}/{cs.n_scenes} ({writer.committed['grasps']} labels)")
     t0, labels0 = time.time(), writer.committed["grasps"]
     # Run timing lives beside the store, not in it: the store's bytes (and DVC hash) depend only on the settings.
-    timing = Path(str(args.out).rstrip("/") + ".timing.json")
+    # (beside a local store; in the report folder for a store URL)
+    timing = Path(args.report) / "timing.json" if "://" in str(args.out) else \
+        Path(str(args.out).rstrip("/") + ".timing.json")
+    timing.parent.mkdir(parents=True, exist_ok=True)
     wall_before = earlier_wall_s(timing, writer.root.attrs["fingerprint"]) if writer.resumed else 0.0
     with tracked("collect", settings, not args.no_mlflow) as run:
         bar = tqdm(total=cs.n_scenes, initial=start, unit="scene", desc="collect", dynamic_ncols=True)

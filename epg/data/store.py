@@ -24,12 +24,12 @@ truncates every array to the committed counts, so a killed writer loses at most 
 from __future__ import annotations
 
 import json
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import zarr
+
+from epg.data.location import StoreLocation
 
 SCHEMA_VERSION = 1
 KIND = "epg-grasp-store"
@@ -77,23 +77,23 @@ class Batch:
 class GraspStoreWriter:
     def __init__(self, path: str | Path, settings: dict, image_size: int, pixel_size_m: float, rgb: bool,
                  object_names: list[str]):
-        self.path = Path(path)
+        self.path = StoreLocation(path)
         fingerprint = json.dumps(settings, sort_keys=True)
         self.resumed = False
         if self.path.exists():
             try:
-                root = zarr.open_group(str(self.path), mode="r+")
+                root = self.path.open_group("r+")
                 same = root.attrs.get("kind") == KIND and root.attrs.get("fingerprint") == fingerprint and \
                     root.attrs.get("schema_version") == SCHEMA_VERSION
             except Exception:  # not a readable store: start over
                 same = False
             if not same:
-                shutil.rmtree(self.path)
+                self.path.remove()
             else:
                 self.root = root
                 self.resumed = True
         if not self.resumed:
-            self.root = zarr.open_group(str(self.path), mode="w")
+            self.root = self.path.open_group("w")
             specs = {**_obs_arrays(image_size, image_size, rgb), **GRASP_ARRAYS}
             for name, (dtype, tail) in specs.items():
                 rows = chunk_rows(dtype, tail)
@@ -139,11 +139,11 @@ class GraspStore:
     """Read-only, validated view of a store. Arrays are zarr arrays (lazy); ``load(name)`` reads one whole."""
 
     def __init__(self, path: str | Path, require_complete: bool = True):
-        self.path = Path(path)
+        self.path = StoreLocation(path)
         if not self.path.exists():
             raise StoreError(f"{self.path}: no grasp store here (run `dvc repro collect` first)")
         try:
-            self.root = zarr.open_group(str(self.path), mode="r")
+            self.root = self.path.open_group("r")
         except Exception as e:
             raise StoreError(f"{self.path}: not a readable Zarr store ({e})") from e
         a = self.root.attrs

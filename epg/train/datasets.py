@@ -24,7 +24,7 @@ class StoreArrays:
     """The arrays a training process needs, read once from the store; ``split`` selects scenes."""
 
     def __init__(self, path: str | Path, val_fraction: float, seed: int):
-        self.path, self.val_fraction, self.seed = Path(path), val_fraction, seed
+        self.path, self.val_fraction, self.seed = str(path), val_fraction, seed
         self._loaded = False
         store = GraspStore(self.path)  # validates now, in the parent, so errors surface before training
         self.image_size = store.image_size

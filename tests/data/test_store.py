@@ -21,18 +21,19 @@ SMALL = {"profile": "default",
                      "observations_per_scene": 2, "commit_every": 1, "workers": 1, "seed": 3}}
 
 
-def _collect(tmp_path: Path, name: str, overrides: dict | None = None, wait: bool = True):
+def _collect(tmp_path: Path, name: str, overrides: dict | None = None, wait: bool = True, out: str | None = None):
     params = {k: dict(v) if isinstance(v, dict) else v for k, v in SMALL.items()}
     for sec, vals in (overrides or {}).items():
         params.setdefault(sec, {}).update(vals)
     pfile = tmp_path / f"{name}.yaml"
     pfile.write_text(yaml.safe_dump(params))
-    cmd = [sys.executable, "-m", "pipeline.collect", "--params", str(pfile), "--out", str(tmp_path / f"{name}.zarr"),
+    out = out or str(tmp_path / f"{name}.zarr")
+    cmd = [sys.executable, "-m", "pipeline.collect", "--params", str(pfile), "--out", out,
            "--report", str(tmp_path / name), "--no-mlflow"]
     if not wait:
         return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
-    return tmp_path / f"{name}.zarr"
+    return out if "://" in out else Path(out)
 
 
 @pytest.fixture(scope="module")
@@ -129,6 +130,26 @@ def test_ray_gives_the_pools_store_even_when_a_worker_is_killed_mid_collection(r
     assert proc.wait(timeout=300) == 0
     assert killed is not None, "the collection finished before a Ray worker could be killed"
     assert _tree_md5(tmp_path / "ray.zarr") == _tree_md5(reference)
+
+
+def test_a_store_url_holds_the_same_store_and_trains_like_a_path(reference, tmp_path):
+    """Any fsspec/Zarr URL works where a path does (here a local file:// URL; s3:// and gs:// the same way)."""
+    from epg.train.datamodule import GraspDataModule
+    from epg.train.settings import TrainSettings
+
+    url = (tmp_path / "url.zarr").resolve().as_uri()
+    assert url.startswith("file://")
+    _collect(tmp_path, "url", out=url)
+    assert _tree_md5(tmp_path / "url.zarr") == _tree_md5(reference)
+    s = GraspStore(url)
+    assert s.n_grasps == GraspStore(reference).n_grasps and np.array_equal(s.load("grasp/pose"),
+                                                                            GraspStore(reference).load("grasp/pose"))
+    ts = TrainSettings(steps_per_epoch=2, batch_size=2, crop_px=16, val_fraction=0.3)
+    by_url, by_path = GraspDataModule(url, ts, "critic", False), GraspDataModule(reference, ts, "critic", False)
+    for a, b in zip(next(iter(by_url.train_dataloader())), next(iter(by_path.train_dataloader())), strict=True):
+        assert np.array_equal(a.numpy(), b.numpy())
+    with pytest.raises(StoreError, match="no grasp store here"):
+        GraspStore((tmp_path / "nothing.zarr").resolve().as_uri())
 
 
 def test_reader_names_the_array_of_a_truncated_store(reference, tmp_path):
