@@ -130,6 +130,7 @@ push:
   eval_objects:
   - 10
   - 15
+  workers: 0
   accelerator: auto
   twin_rotations: 6
   seed: 0

@@ -5,6 +5,7 @@ push-gain check on held-out scenes of test objects: trained PushNet against rand
 from __future__ import annotations
 
 import csv
+import os
 from dataclasses import asdict
 from pathlib import Path
 
@@ -12,14 +13,15 @@ import numpy as np
 import torch
 
 from epg.devices import resolve_device
-from epg.evaluation.push_gain import compare_pushers, pushnet_pusher, random_pusher
+from epg.evaluation.push_gain_tasks import PUSHERS, CheckSetup, run_check
+from epg.execution import ExecutorSettings
 from epg.models.checkpoint import load_checkpoint, save_checkpoint
 from epg.models.factory import build_pushnet
 from epg.policy.episodes import PushEpisodes
 from epg.policy.grasp_module import EPGGraspModule
 from epg.policy.imagination import GraspImagination
 from epg.report.draw import save_png
-from epg.report.episodes import episode_picture
+from epg.report.episodes import bandit_episode_pair
 from epg.report.push_curves import plot_push_curves
 from epg.sim.config import SimSettings
 from epg.sim.env import PushGraspSim
@@ -95,17 +97,13 @@ def main(argv: list[str] | None = None) -> None:
         _write_curve(history, reports)
         for i, ep in enumerate(pictures):
             save_png(reports / "episodes" / f"train_{i + 1}.png",
-                     _episode_pair(sim.space, ep, sim_s.push_distance_m, f"training episode {i + 1}"))
-        # the push-gain check: held-out scenes of test objects, the same targets for every pusher
-        eval_env = PushEpisodes(sim, GraspImagination(sim, grasp), masks, ps.max, ps.min_objects, ps.max_objects,
-                                "test", np.random.default_rng(ps.seed + 1))
-        pushers = {"random": random_pusher(sim.space, sim_s.push_distance_m, ps.reach_m),
-                   "pushnet": pushnet_pusher(sim.space, sim_s.push_distance_m, ps.reach_m)}
-        if ps.max == 0:
-            pushers = {}
-        gain, shots = compare_pushers(
-            eval_env, pushnet, pushers, ps.eval_targets, ps.eval_objects, n_pictures=3,
-            picture=lambda ep, title: _episode_pair(sim.space, ep, sim_s.push_distance_m, title)) \
+                     bandit_episode_pair(sim.space, ep, sim_s.push_distance_m, f"training episode {i + 1}"))
+        # the push-gain check: held-out scenes of test objects, the same targets for every pusher; scenes run as
+        # tasks on the executor (each worker loads the checkpoints just written)
+        setup = CheckSetup(sim_s, os.path.abspath(args.graspnet), os.path.abspath(args.critic_out),
+                           os.path.abspath(args.out), crop, ps.masks, ps.max, ps.reach_m, tuple(ps.eval_objects),
+                           pushers=PUSHERS if ps.max > 0 else ())
+        gain, shots = run_check(setup, ps.eval_targets, ps.workers, section(params, "executor", ExecutorSettings)) \
             if ps.eval_targets else ({"targets": 0, "episodes": []}, [])
         write_json(reports / "push_gain.json", gain)
         for name in {n for n, _ in shots}:
@@ -137,21 +135,6 @@ def _metrics(history: list[dict], gain: dict) -> dict:
     if "paired" in gain:
         m.update({f"eval_{k}": v for k, v in gain["paired"].items()})
     return m
-
-
-def _episode_pair(space, ep, push_distance_m: float, title: str) -> np.ndarray:
-    """Before (with the numbered pushes) and after (with the final imagined grasp), side by side."""
-    height, labels, target = ep.start
-    choices = [(c.x, c.y, c.theta) for c, *_ in ep.history]
-    rewards = ", ".join(f"{r:.2f}" for _, r, *_ in ep.history)
-    before = episode_picture(space, height, labels, target, choices, push_distance_m,
-                             title=f"{title}: rewards {rewards}")
-    _, _, after, height_after = ep.history[-1]
-    outcome = "target out of view" if not ep.target else \
-        "imagined grasp " + ("succeeds" if after.success else "fails")
-    after_img = episode_picture(space, height_after, ep.labels, ep.target, [], push_distance_m, after.choice,
-                                after.success, title=f"after: {outcome}")
-    return np.concatenate([before, np.full((before.shape[0], 6, 3), 255, np.uint8), after_img], axis=1)
 
 
 def _write_curve(history: list[dict], reports: Path) -> None:

@@ -14,16 +14,18 @@ from pathlib import Path
 
 from epg.data.collect import CollectSettings, iter_scenes, to_batch
 from epg.data.store import GraspStore, GraspStoreWriter
+from epg.execution import ExecutorSettings
 from epg.sim.config import SimSettings
 from epg.sim.objects import catalog
 
 
-def collect_once(path: Path, cs: CollectSettings, sim_s: SimSettings) -> float:
+def collect_once(path: Path, cs: CollectSettings, sim_s: SimSettings,
+                 executor: ExecutorSettings | None = None) -> float:
     writer = GraspStoreWriter(path, {"bench": dataclasses.asdict(cs)}, sim_s.image_size,
                               sim_s.action_space.pixel_size_m, cs.rgb, [s.name for s in catalog()])
     t0 = time.perf_counter()
     pending = []
-    for scene_id, result in iter_scenes(sim_s, cs, 0):
+    for scene_id, result in iter_scenes(sim_s, cs, 0, executor):
         pending.append(result)
         if len(pending) >= cs.commit_every or scene_id == cs.n_scenes - 1:
             writer.append(to_batch(pending, cs.rgb))

@@ -40,6 +40,31 @@ def train_step_s(device: torch.device, size: int, batch: int, repeats: int, equi
     return sorted(times)[len(times) // 2]
 
 
+def critic_step_s(device: torch.device, size: int, batch: int, repeats: int) -> float:
+    """Seconds per CriticNet training step (forward + MSE + backward + Adam) on ``batch`` whole 4-map inputs."""
+    net = build_model("criticnet", ModelSettings(image_size=128)).to(device).train()
+    opt = torch.optim.Adam(net.parameters(), lr=1e-4)
+    x = torch.rand(batch, 4, size, size, device=device)
+    y = torch.zeros(batch, device=device)
+
+    def step() -> None:
+        opt.zero_grad(set_to_none=True)
+        F.mse_loss(torch.sigmoid(net(x)).reshape(-1), y).backward()
+        opt.step()
+
+    step()
+    times = []
+    for _ in range(repeats):
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        t0 = time.perf_counter()
+        step()
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        times.append(time.perf_counter() - t0)
+    return sorted(times)[len(times) // 2]
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
@@ -54,6 +79,10 @@ def main(argv: list[str] | None = None) -> None:
         for size, batch in ((64, 8), (128, 8)):
             s = train_step_s(device, size, batch, args.repeats)
             print(f"{name:32s} GraspNet train step, batch {batch} x {size} px: {s * 1000:8.1f} ms")
+        for batch in (16, 128):  # default (48 px crops) and paper (whole 128 px images) batches
+            size = 48 if batch == 16 else 128
+            s = critic_step_s(device, size, batch, args.repeats)
+            print(f"{name:32s} CriticNet train step, batch {batch} x {size} px: {s * 1000:8.1f} ms")
 
 
 if __name__ == "__main__":

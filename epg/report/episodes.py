@@ -50,3 +50,19 @@ def episode_pair(space: ActionSpace, start: tuple, pushes: list[tuple[float, flo
     after = episode_picture(space, height_after, labels_after, target_after, [], push_distance_m, g, success,
                             title=outcome)
     return np.concatenate([before, np.full((before.shape[0], 6, 3), 255, np.uint8), after], axis=1)
+
+
+def bandit_episode_pair(space: ActionSpace, ep, push_distance_m: float, title: str) -> np.ndarray:
+    """A bandit episode (``epg.policy.episodes.Episode``): before (with the numbered pushes) and after (with the
+    final imagined grasp), side by side."""
+    height, labels, target = ep.start
+    choices = [(c.x, c.y, c.theta) for c, *_ in ep.history]
+    rewards = ", ".join(f"{r:.2f}" for _, r, *_ in ep.history)
+    before = episode_picture(space, height, labels, target, choices, push_distance_m,
+                             title=f"{title}: rewards {rewards}")
+    _, _, after, height_after = ep.history[-1]
+    outcome = "target out of view" if not ep.target else \
+        "imagined grasp " + ("succeeds" if after.success else "fails")
+    after_img = episode_picture(space, height_after, ep.labels, ep.target, [], push_distance_m, after.choice,
+                                after.success, title=f"after: {outcome}")
+    return np.concatenate([before, np.full((before.shape[0], 6, 3), 255, np.uint8), after_img], axis=1)

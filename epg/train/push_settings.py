@@ -40,6 +40,9 @@ class PushSettings:
     """Held-out targets (test objects, first imagined grasp fails) of the push-gain check at the end."""
     eval_objects: tuple[int, ...] = (10, 15)
     """Object counts of the check's scenes (used in turn)."""
+    workers: int = 0
+    """Workers of the push-gain check (its scenes are tasks on the executor); 0 = all cores. The bandit itself is
+    one sequential loop. The results do not depend on it."""
     twin_rotations: int = 6
     """Rotated copies of each sample in a non-equivariant twin's update (6: the C6 orbit, 60 degrees apart; 1: one
     random rotation). The equivariant PushNet ignores it."""
@@ -67,6 +70,8 @@ class PushSettings:
             raise ValueError(f"push.masks must be 'sim' or 'depth' (got {self.masks!r})")
         if self.lr <= 0 or self.critic_lr < 0 or self.huber_delta <= 0 or self.reach_m <= 0:
             raise ValueError("push.lr, push.huber_delta and push.reach_m must be positive, push.critic_lr >= 0")
+        if self.workers < 0:
+            raise ValueError(f"push.workers must be >= 0 (got {self.workers}); 0 = all cores")
         if self.eval_targets < 0 or any(n < 2 for n in self.eval_objects):
             raise ValueError("push.eval_targets must be >= 0 and push.eval_objects counts >= 2")
         if self.accelerator not in ACCELERATORS:

@@ -127,6 +127,7 @@ push:                      # step 2 (train_push) and the decision rule (evaluati
   reach_m: 0.12
   eval_targets: 40         # held-out targets of the push-gain check (PushNet vs random vs no push)
   eval_objects: [10, 15]
+  workers: 0               # the check's scenes run as tasks on the executor; 0 = all cores; results do not depend on it
   accelerator: auto
   twin_rotations: 6        # the non-equivariant twin learns from each push's 6 rotations (60 degrees apart)
   seed: 0

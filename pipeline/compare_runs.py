@@ -1,0 +1,92 @@
+"""Are two runs of the pipeline the same? Snapshot one run's data hashes and metrics, then check another against it.
+
+    python -m pipeline.compare_runs snapshot /tmp/pool.json       # after `dvc exp run -S profile=smoke`
+    python -m pipeline.compare_runs check /tmp/pool.json          # after the same with -S executor.kind=ray
+
+What is compared: the DVC hash (dvc.lock) of every output under data/ (the grasp store, the checkpoints) and every
+metric of `dvc metrics show`, except the ones that measure the run rather than its result (wall times, rates per
+second, worker counts, where a resumed collection started). Exit status 1 and a list of the differences if they
+differ. CI runs the smoke pipeline on the local pool and on Ray and checks them with this.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+RUN_KEYS = {"workers", "resumed_at_scene"}  # besides wall times, keys in seconds ("_s") and rates ("per_s")
+
+
+def is_run_measure(key: str) -> bool:
+    return key in RUN_KEYS or "wall" in key or key.endswith("_s") or "per_s" in key
+
+
+def data_hashes(lock: Path = Path("dvc.lock")) -> dict[str, str]:
+    """{output path under data/: md5} of every stage in dvc.lock."""
+    if not lock.exists():
+        raise FileNotFoundError(f"{lock}: no dvc.lock here; run `dvc repro` (or `dvc exp run`) first")
+    stages = (yaml.safe_load(lock.read_text()) or {}).get("stages", {})
+    return {o["path"]: o.get("md5", "") for s in stages.values() for o in s.get("outs", [])
+            if o["path"].startswith("data/")}
+
+
+def flat_metrics(shown: dict) -> dict[str, float | int | bool | None]:
+    """``dvc metrics show --json`` as {"file:key.key": value}, without the run measures."""
+    out: dict = {}
+
+    def walk(x, prefix: str) -> None:
+        if isinstance(x, dict):
+            for k, v in x.items():
+                if not is_run_measure(str(k)):
+                    walk(v, f"{prefix}{k}" if prefix.endswith(":") else f"{prefix}.{k}")
+        else:
+            out[prefix] = x
+
+    for workspace in shown.values():
+        for path, entry in (workspace.get("data") or {}).items():
+            walk(entry.get("data", {}), f"{path}:")
+    return out
+
+
+def snapshot() -> dict:
+    shown = json.loads(subprocess.run(["dvc", "metrics", "show", "--json"], check=True, capture_output=True,
+                                      text=True).stdout or "{}")
+    return {"data": data_hashes(), "metrics": flat_metrics(shown)}
+
+
+def differences(a: dict, b: dict) -> list[str]:
+    diffs = []
+    for part in ("data", "metrics"):
+        for key in sorted(set(a[part]) | set(b[part])):
+            va, vb = a[part].get(key, "<missing>"), b[part].get(key, "<missing>")
+            if va != vb:
+                diffs.append(f"{part} {key}: {va} != {vb}")
+    return diffs
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("action", choices=("snapshot", "check"))
+    ap.add_argument("file", type=Path)
+    args = ap.parse_args(argv)
+    now = snapshot()
+    if args.action == "snapshot":
+        args.file.write_text(json.dumps(now, indent=1) + "\n")
+        print(f"[compare_runs] {len(now['data'])} data outputs and {len(now['metrics'])} metrics -> {args.file}")
+        return
+    if not args.file.exists():
+        raise SystemExit(f"{args.file}: no snapshot; write one with `python -m pipeline.compare_runs snapshot`")
+    diffs = differences(json.loads(args.file.read_text()), now)
+    if diffs:
+        print(f"[compare_runs] {len(diffs)} differences from {args.file}:\n  " + "\n  ".join(diffs))
+        sys.exit(1)
+    print(f"[compare_runs] same as {args.file}: {len(now['data'])} data outputs, {len(now['metrics'])} metrics")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,68 @@
+"""train_push's push-gain check as tasks: the same summary in one process, on the pool and on Ray, and the same as
+the sequential check on the same nets, also when the last scene's targets are cut off."""
+
+import numpy as np
+import pytest
+
+from epg.evaluation.push_gain import compare_pushers, pushnet_pusher, random_pusher
+from epg.evaluation.push_gain_tasks import CheckSetup, run_check
+from epg.execution import ExecutorSettings
+from epg.sim.config import SimSettings
+
+SIM = SimSettings(image_size=32)  # the tiny nets of conftest.py
+
+
+def _setup(paths, **kw):
+    return CheckSetup(SIM, paths["graspnet"], paths["criticnet"], paths["pushnet"], 16, "sim", 2, 0.12, (4, 5), **kw)
+
+
+def _same(a, b):
+    (sa, pa), (sb, pb) = a, b
+    return sa == sb and [n for n, _ in pa] == [n for n, _ in pb] and \
+        all(np.array_equal(x, y) for (_, x), (_, y) in zip(pa, pb, strict=True))
+
+
+def _sequential(paths, n_targets):
+    from epg.models.checkpoint import load_checkpoint
+    from epg.policy.episodes import PushEpisodes
+    from epg.policy.grasp_module import EPGGraspModule
+    from epg.policy.imagination import GraspImagination
+    from epg.report.episodes import bandit_episode_pair
+    from epg.sim.env import PushGraspSim
+    from epg.sim.masks import SimMasks
+
+    graspnet, criticnet = load_checkpoint(paths["graspnet"])[0], load_checkpoint(paths["criticnet"], train=True)[0]
+    pushnet = load_checkpoint(paths["pushnet"])[0]
+    with PushGraspSim(SIM) as sim:
+        env = PushEpisodes(sim, GraspImagination(sim, EPGGraspModule(graspnet, criticnet, sim.space, 16)),
+                           SimMasks(), 2, 1, 1, "test", np.random.default_rng(0))
+        d = SIM.push_distance_m
+        pushers = {"random": random_pusher(sim.space, d, 0.12), "pushnet": pushnet_pusher(sim.space, d, 0.12)}
+        return compare_pushers(env, pushnet, pushers, n_targets, (4, 5), n_pictures=3,
+                               picture=lambda ep, title: bandit_episode_pair(sim.space, ep, d, title))
+
+
+def test_the_check_is_the_same_on_every_executor_and_as_the_sequential_one(tiny_checkpoints):
+    import torch
+
+    torch.set_num_threads(1)  # as the check's workers
+    n = 6  # scenes of 4 and 5 objects: the last scene's targets are cut off
+    setup = _setup(tiny_checkpoints)
+    one = run_check(setup, n, workers=1)
+    assert one[0]["targets"] == n and one[0]["pushnet"]["pushes"] > 0
+    assert _same(one, _sequential(tiny_checkpoints, n))
+    assert _same(one, run_check(setup, n, workers=2))
+    assert _same(one, run_check(setup, n, workers=2, executor=ExecutorSettings(kind="ray")))
+
+
+def test_without_pushes_only_the_reference_is_counted(tiny_checkpoints):
+    summary, pictures = run_check(_setup(tiny_checkpoints, pushers=()), 2, workers=1)
+    assert summary["targets"] == 2 and summary["none"]["successes"] == 0 and "pushnet" not in summary
+    assert pictures == []
+
+
+def test_bad_push_workers_are_named():
+    from epg.train.push_settings import PushSettings
+
+    with pytest.raises(ValueError, match="push.workers"):
+        PushSettings(workers=-1).validate()
