@@ -6,6 +6,7 @@ stages:
       - pipeline/params.py
       - pipeline/common.py
       - epg/settings.py
+      - epg/execution.py
       - epg/sim
       - epg/data
       - epg/report/data_report.py
@@ -122,6 +123,8 @@ stages:
       - pipeline/params.py
       - pipeline/common.py
       - epg/settings.py
+      - epg/execution.py
+      - epg/evaluation/push_gain_tasks.py
       - data/models/graspnet.pt
       - data/models/criticnet.pt
       - epg/sim
@@ -285,6 +288,8 @@ stages:
       - pipeline/params.py
       - pipeline/common.py
       - epg/settings.py
+      - epg/execution.py
+      - epg/evaluation/push_gain_tasks.py
       - data/models/twins/graspnet.pt
       - data/models/twins/criticnet.pt
       - epg/sim
@@ -479,6 +484,7 @@ stages:
         - pipeline/params.py
         - pipeline/common.py
         - epg/settings.py
+        - epg/execution.py
         - epg/baselines
         - epg/sim
         - epg/models
@@ -531,6 +537,7 @@ stages:
         - pipeline/params.py
         - pipeline/common.py
         - epg/settings.py
+        - epg/execution.py
         - epg/baselines
         - epg/sim
         - epg/models
@@ -584,6 +591,7 @@ stages:
         - pipeline/params.py
         - pipeline/common.py
         - epg/settings.py
+        - epg/execution.py
         - epg/baselines
         - epg/sim
         - epg/models
@@ -626,6 +634,7 @@ stages:
       - pipeline/params.py
       - pipeline/common.py
       - epg/settings.py
+      - epg/execution.py
       - epg/baselines
       - data/models/graspnet.pt
       - data/models/criticnet_finetuned.pt
@@ -673,6 +682,7 @@ stages:
       - pipeline/params.py
       - pipeline/common.py
       - epg/settings.py
+      - epg/execution.py
       - epg/baselines
       - data/models/graspnet.pt
       - data/models/criticnet_finetuned.pt
@@ -721,6 +731,7 @@ stages:
       - pipeline/params.py
       - pipeline/common.py
       - epg/settings.py
+      - epg/execution.py
       - epg/baselines
       - data/models/graspnet.pt
       - data/models/criticnet_finetuned.pt

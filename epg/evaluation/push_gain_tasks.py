@@ -31,7 +31,7 @@ class CheckSetup:
 
     sim: object  # SimSettings
     graspnet: str
-    criticnet: str  # the fine-tuned CriticNet, in train mode as in the bandit
+    criticnet: str  # the fine-tuned CriticNet
     pushnet: str
     critic_crop_px: int
     masks: str  # "sim" or "depth"
@@ -58,11 +58,12 @@ def _init(setup: CheckSetup) -> None:
 
     torch.set_num_threads(1)  # one thread per worker, also in-process: results must not depend on the workers
     graspnet, _ = load_checkpoint(setup.graspnet)
-    criticnet, _ = load_checkpoint(setup.criticnet, train=True)
-    pushnet, _ = load_checkpoint(setup.pushnet)
+    criticnet, _ = load_checkpoint(setup.criticnet)
+    pushnet, _ = load_checkpoint(setup.pushnet, train=True)  # PushNet acts in train mode, as in the bandit
     sim = PushGraspSim(setup.sim)
     masks = SimMasks() if setup.masks == "sim" else DepthEdgeMasks()
     grasp = EPGGraspModule(graspnet, criticnet, sim.space, setup.critic_crop_px)
+    criticnet.train()  # as in train_push: the fine-tuned CriticNet stays in train mode (it acts under no_grad)
     # scenes come with their own seeds: the generator only stands in for PushEpisodes' random scenes
     env = PushEpisodes(sim, GraspImagination(sim, grasp), masks, setup.max_pushes, 1, 1, "test",
                        np.random.default_rng(0))

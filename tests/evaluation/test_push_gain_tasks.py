@@ -31,11 +31,13 @@ def _sequential(paths, n_targets):
     from epg.sim.env import PushGraspSim
     from epg.sim.masks import SimMasks
 
-    graspnet, criticnet = load_checkpoint(paths["graspnet"])[0], load_checkpoint(paths["criticnet"], train=True)[0]
-    pushnet = load_checkpoint(paths["pushnet"])[0]
+    # as pipeline/train_push.py left the nets before this change: PushNet and CriticNet in train mode
+    graspnet, criticnet = load_checkpoint(paths["graspnet"])[0], load_checkpoint(paths["criticnet"])[0]
+    pushnet = load_checkpoint(paths["pushnet"], train=True)[0]
     with PushGraspSim(SIM) as sim:
-        env = PushEpisodes(sim, GraspImagination(sim, EPGGraspModule(graspnet, criticnet, sim.space, 16)),
-                           SimMasks(), 2, 1, 1, "test", np.random.default_rng(0))
+        grasp = EPGGraspModule(graspnet, criticnet, sim.space, 16)
+        criticnet.train()
+        env = PushEpisodes(sim, GraspImagination(sim, grasp), SimMasks(), 2, 1, 1, "test", np.random.default_rng(0))
         d = SIM.push_distance_m
         pushers = {"random": random_pusher(sim.space, d, 0.12), "pushnet": pushnet_pusher(sim.space, d, 0.12)}
         return compare_pushers(env, pushnet, pushers, n_targets, (4, 5), n_pictures=3,
