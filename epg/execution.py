@@ -101,11 +101,18 @@ def _ray_task(key: str, setup: tuple, fn: Callable, item):
 def start_ray(settings: ExecutorSettings, workers: int) -> bool:
     """Connect to the cluster (``settings.address`` or $RAY_ADDRESS), or start a local Ray of ``workers`` CPUs
     (0: every core). Returns whether this call started Ray (and so should stop it)."""
+    address = settings.ray_address()
+    if address:
+        # `ray start` (Ray 2.60) enables token authentication and writes the token to ~/.ray/auth_token; a driver
+        # sends it only with RAY_AUTH_MODE=token, read when Ray is imported. Where a token is at hand, use it.
+        token = os.environ.get("RAY_AUTH_TOKEN") or os.path.exists(
+            os.environ.get("RAY_AUTH_TOKEN_PATH", os.path.expanduser("~/.ray/auth_token")))
+        if token and "RAY_AUTH_MODE" not in os.environ and "ray" not in sys.modules:
+            os.environ["RAY_AUTH_MODE"] = "token"
     import ray
 
     if ray.is_initialized():
         return False
-    address = settings.ray_address()
     # workers import the task functions by name: give them the driver's import path (on a cluster, the checkout
     # on the shared filesystem at the same path, or the project installed on every node); one thread per task,
     # as the pool's workers
@@ -120,11 +127,11 @@ def start_ray(settings: ExecutorSettings, workers: int) -> bool:
 
 
 def _ray_ordered(fn, items: list, workers: int, init, initargs: tuple, settings: ExecutorSettings) -> Iterator:
-    import ray
-
     if not items:
         return
-    started = start_ray(settings, workers)
+    started = start_ray(settings, workers)  # before Ray is imported: see start_ray
+    import ray
+
     try:
         cpus = int(ray.cluster_resources().get("CPU", 1))
         width = max(1, min(workers or cpus, cpus))

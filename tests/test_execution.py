@@ -5,6 +5,7 @@ import os
 import signal
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -64,3 +65,33 @@ def test_bad_executor_settings_are_named():
         from_mapping(ExecutorSettings, {"max_retries": -1}, "params.yaml: executor")
     with pytest.raises(ValueError, match="unknown key"):
         from_mapping(ExecutorSettings, {"adress": "auto"}, "params.yaml: executor")
+
+
+def test_a_running_cluster_is_joined_by_its_address_and_left_running(tmp_path):
+    """`ray start --head` (token authentication on, as Ray 2.60 sets it up), then a driver with RAY_ADDRESS: the
+    tasks run on that cluster, and the cluster is still up after the driver has gone."""
+    import socket
+    import subprocess
+    import sys
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"127.0.0.1:{port}"
+    env = {k: v for k, v in os.environ.items() if k not in ("RAY_ADDRESS", "RAY_AUTH_MODE")}
+    subprocess.run(["ray", "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false",
+                    "--node-ip-address=127.0.0.1"], check=True, capture_output=True, env=env, timeout=120)
+    try:
+        driver = ("from tests.test_execution import _init, _task\n"
+                  "from epg.execution import ExecutorSettings, run_ordered\n"
+                  "print(list(run_ordered(_task, range(5), 0, _init, (3,), ExecutorSettings(kind='ray'))))\n")
+        run = subprocess.run([sys.executable, "-c", driver], capture_output=True, text=True, timeout=300,
+                             env={**env, "RAY_ADDRESS": address}, cwd=Path(__file__).resolve().parents[1])
+        assert run.returncode == 0, run.stderr[-3000:]
+        assert "[(0, 3), (1, 4), (2, 7), (3, 12), (4, 19)]" in run.stdout
+        assert f":{port}" in run.stderr and "Connected to Ray cluster" in run.stderr  # joined, did not start one
+        status = subprocess.run(["ray", "status", f"--address={address}"], capture_output=True, text=True,
+                                env={**env, "RAY_AUTH_MODE": "token"}, timeout=120)
+        assert status.returncode == 0 and "/2.0 CPU" in status.stdout, status.stdout + status.stderr
+    finally:
+        subprocess.run(["ray", "stop", "--force"], capture_output=True, timeout=120)
