@@ -14,7 +14,7 @@ stages:
       - epg/action_space.py
       - epg/gripper_geometry.py
       - epg/tracking.py
-    params:
+    params:  # executor is left out: the store does not depend on it (nor on collect.workers)
       - sim
       - collect
     outs:
@@ -145,7 +145,8 @@ stages:
       - epg/report/push_curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
-    params:  # every push key but tau, which only the decision rule (evaluation) reads
+    params:  # every push key but tau (only the decision rule reads it) and workers; executor is left out too: the
+      # results do not depend on where the check runs (change them and rerun with `dvc repro -f` to use them)
       - sim
       - model
       - train_critic.crop_px
@@ -310,7 +311,8 @@ stages:
       - epg/report/push_curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
-    params:  # every push key but tau, which only the decision rule (evaluation) reads
+    params:  # every push key but tau (only the decision rule reads it) and workers; executor is left out too: the
+      # results do not depend on where the check runs (change them and rerun with `dvc repro -f` to use them)
       - sim
       - model
       - train_critic.crop_px
@@ -498,7 +500,7 @@ stages:
         - epg/report/episodes.py
         - epg/devices.py
         - epg/tracking.py
-      params:  # as evaluate_goal, and the baselines' grasp threshold; evaluate.workers is left out
+      params:  # as evaluate_goal, and the baselines' grasp threshold; evaluate.workers and executor are left out
         - sim
         - train_critic.crop_px
         - push.max
@@ -551,7 +553,7 @@ stages:
         - epg/report/episodes.py
         - epg/devices.py
         - epg/tracking.py
-      params:  # as evaluate_clearing, and the baselines' grasp threshold; evaluate.workers is left out
+      params:  # as evaluate_clearing, and the baselines' grasp threshold; evaluate.workers and executor are left out
         - sim
         - train_critic.crop_px
         - push.max
@@ -605,7 +607,7 @@ stages:
         - epg/report/episodes.py
         - epg/devices.py
         - epg/tracking.py
-      params:  # as evaluate_constrained, and the baselines' grasp threshold; evaluate.workers is left out
+      params:  # as evaluate_constrained, and the baselines' grasp threshold; evaluate.workers and executor are left out
         - sim
         - train_critic.crop_px
         - push.max
@@ -651,7 +653,7 @@ stages:
       - epg/report/episodes.py
       - epg/devices.py
       - epg/tracking.py
-    params:  # evaluate.workers is left out: the results do not depend on it
+    params:  # evaluate.workers and executor are left out: the results do not depend on them
       - sim
       - train_critic.crop_px
       - push.max
@@ -699,7 +701,7 @@ stages:
       - epg/report/episodes.py
       - epg/devices.py
       - epg/tracking.py
-    params:  # evaluate.workers is left out: the results do not depend on it
+    params:  # evaluate.workers and executor are left out: the results do not depend on them
       - sim
       - train_critic.crop_px
       - push.max
@@ -748,7 +750,7 @@ stages:
       - epg/report/episodes.py
       - epg/devices.py
       - epg/tracking.py
-    params:  # evaluate.workers is left out: the results do not depend on it
+    params:  # evaluate.workers and executor are left out: the results do not depend on them
       - sim
       - train_critic.crop_px
       - push.max

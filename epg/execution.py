@@ -19,11 +19,11 @@ keeps that state for the following tasks of the same stage.
 
 from __future__ import annotations
 
+import importlib.util
 import multiprocessing as mp
 import os
 import sys
 import uuid
-from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -45,16 +45,22 @@ class ExecutorSettings:
             raise ValueError(f"executor.kind must be one of {KINDS} (got {self.kind!r})")
         if self.max_retries < 0:
             raise ValueError(f"executor.max_retries must be >= 0 (got {self.max_retries})")
-        if self.kind == "ray":
-            try:
-                import ray  # noqa: F401
-            except ImportError as e:
-                raise ValueError("executor.kind=ray but Ray is not installed: `pip install ray` (the project's "
-                                 "install.sh installs it)") from e
+        if self.kind == "ray" and importlib.util.find_spec("ray") is None:  # not imported: see start_ray
+            raise ValueError("executor.kind=ray but Ray is not installed: `pip install 'ray[default]'` (the "
+                             "project's install.sh installs it)")
         return self
 
     def ray_address(self) -> str | None:
         return self.address or os.environ.get("RAY_ADDRESS") or None
+
+
+def resolved_workers(workers: int, settings: ExecutorSettings | None = None) -> int | None:
+    """How many workers ``workers`` (0: all) means here: the cores of this machine, except on a Ray cluster
+    (None: as many as it has CPUs, not known before it is joined)."""
+    settings = settings or ExecutorSettings()
+    if workers:
+        return workers
+    return None if settings.kind == "ray" and settings.ray_address() else (os.cpu_count() or 1)
 
 
 def run_ordered(fn: Callable[[Any], Any], items: Iterable, workers: int, init: Callable[..., None],
@@ -69,7 +75,7 @@ def run_ordered(fn: Callable[[Any], Any], items: Iterable, workers: int, init: C
     settings = settings or ExecutorSettings()
     items = list(items)
     if settings.kind == "ray":
-        yield from _ray_ordered(fn, items, workers, init, initargs, settings)
+        yield from _ray_ordered(fn, items, workers, init, initargs, settings, teardown)
         return
     workers = workers or os.cpu_count() or 1
     if workers <= 1 or len(items) <= 1:
@@ -87,14 +93,16 @@ def run_ordered(fn: Callable[[Any], Any], items: Iterable, workers: int, init: C
 
 
 # --------------------------------------------------------------------------------------------------------- Ray
-_READY: dict = {}  # in each Ray worker process: the key of the set-up it holds
+_WORKER_SETUP: dict = {}  # in each Ray worker process: the key of the set-up it holds, and its teardown
 
 
 def _ray_task(key: str, setup: tuple, fn: Callable, item):
-    if _READY.get("key") != key:
-        init, initargs = setup
+    if _WORKER_SETUP.get("key") != key:
+        if _WORKER_SETUP.get("teardown") is not None:  # an earlier stage's set-up in this process
+            _WORKER_SETUP["teardown"]()
+        init, initargs, teardown = setup
         init(*initargs)
-        _READY["key"] = key
+        _WORKER_SETUP.update(key=key, teardown=teardown)
     return fn(item)
 
 
@@ -120,36 +128,39 @@ def start_ray(settings: ExecutorSettings, workers: int) -> bool:
     env = {"env_vars": {"OMP_NUM_THREADS": "1", "PYTHONPATH": path}}
     if address:
         ray.init(address=address, runtime_env=env, log_to_driver=True)
-    else:
-        ray.init(num_cpus=workers or os.cpu_count() or 1, runtime_env=env, include_dashboard=False,
-                 log_to_driver=True)
+    else:  # "local": a new Ray of our own, even where a `ray start` cluster runs on this machine
+        ray.init(address="local", num_cpus=workers or os.cpu_count() or 1, runtime_env=env,
+                 include_dashboard=False, log_to_driver=True)
     return True
 
 
-def _ray_ordered(fn, items: list, workers: int, init, initargs: tuple, settings: ExecutorSettings) -> Iterator:
+def _ray_ordered(fn, items: list, workers: int, init, initargs: tuple, settings: ExecutorSettings,
+                 teardown: Callable[[], None] | None) -> Iterator:
+    """``workers`` tasks in flight (0: as many as the cluster has CPUs), results yielded in task order as soon as
+    the next one is done (a reorder buffer holds those that finish early)."""
     if not items:
         return
     started = start_ray(settings, workers)  # before Ray is imported: see start_ray
     import ray
 
+    pending: dict = {}
     try:
-        cpus = int(ray.cluster_resources().get("CPU", 1))
-        width = max(1, min(workers or cpus, cpus))
+        width = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
         task = ray.remote(num_cpus=1, max_retries=settings.max_retries, retry_exceptions=False)(_ray_task)
-        setup = ray.put((init, initargs))  # shipped once, not with every task
+        setup = ray.put((init, initargs, teardown))  # shipped once, not with every task
         key = uuid.uuid4().hex
-        todo = iter(items)
-        pending: deque = deque(task.remote(key, setup, fn, item) for _, item in zip(range(2 * width), todo,
-                                                                                     strict=False))
-        while pending:
-            out = ray.get(pending.popleft())  # in task order; the others keep running meanwhile
-            nxt = next(todo, _END)
-            if nxt is not _END:
-                pending.append(task.remote(key, setup, fn, nxt))
-            yield out
+        done: dict = {}  # finished ahead of their turn (at most ``width`` of them: memory stays bounded)
+        submitted = 0
+        for nxt in range(len(items)):
+            while nxt not in done:
+                while submitted < len(items) and len(pending) < width and len(pending) + len(done) < 2 * width:
+                    pending[task.remote(key, setup, fn, items[submitted])] = submitted
+                    submitted += 1
+                ready, _ = ray.wait(list(pending), num_returns=1)
+                done[pending.pop(ready[0])] = ready[0]
+            yield ray.get(done.pop(nxt))  # raises the task's error, with Ray's traceback
     finally:
+        for ref in pending:  # an early stop (or an error): the tasks still running are not needed
+            ray.cancel(ref, force=False)
         if started:
             ray.shutdown()
-
-
-_END = object()

@@ -11,7 +11,7 @@ from tqdm import tqdm
 
 from epg.data.collect import CollectSettings, iter_scenes, to_batch
 from epg.data.store import GraspStore, GraspStoreWriter
-from epg.execution import ExecutorSettings
+from epg.execution import ExecutorSettings, resolved_workers
 from epg.report.data_report import write_data_report
 from epg.sim.config import SimSettings
 from epg.sim.objects import catalog
@@ -65,8 +65,8 @@ def main(argv: list[str] | None = None) -> None:
         print(f"[collect] resuming {args.out} at scene {start}/{cs.n_scenes} ({writer.committed['grasps']} labels)")
     t0, labels0 = time.time(), writer.committed["grasps"]
     # Run timing lives beside the store, not in it: the store's bytes (and DVC hash) depend only on the settings.
-    # (beside a local store; in the report folder for a store URL)
-    timing = Path(args.report) / "timing.json" if "://" in str(args.out) else \
+    # (beside a local store; under data/ for a store URL)
+    timing = Path("data") / (Path(writer.path.fs_path).name + ".timing.json") if writer.path.is_url else \
         Path(str(args.out).rstrip("/") + ".timing.json")
     timing.parent.mkdir(parents=True, exist_ok=True)
     wall_before = earlier_wall_s(timing, writer.root.attrs["fingerprint"]) if writer.resumed else 0.0
@@ -94,7 +94,7 @@ def main(argv: list[str] | None = None) -> None:
         metrics = {"labels": store.n_grasps, "observations": store.n_obs, "positive_rate": rates["positive_rate"],
                    "labels_per_s": store.n_grasps / total_wall if known else None,
                    "wall_s": total_wall if known else None,
-                   "wall_s_this_run": wall, "workers": cs.n_workers, "resumed_at_scene": start}
+                   "wall_s_this_run": wall, "workers": resolved_workers(cs.workers, ex), "resumed_at_scene": start}
         finish("collect", run, metrics, args.report, artifacts=(Path(args.report) / "README.md",))
 
 

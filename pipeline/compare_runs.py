@@ -3,15 +3,19 @@
     python -m pipeline.compare_runs snapshot /tmp/pool.json       # after `dvc exp run -S profile=smoke`
     python -m pipeline.compare_runs check /tmp/pool.json          # after the same with -S executor.kind=ray
 
-What is compared: the DVC hash (dvc.lock) of every output under data/ (the grasp store, the checkpoints) and every
-metric of `dvc metrics show`, except the ones that measure the run rather than its result (wall times, rates per
-second, worker counts, where a resumed collection started). Exit status 1 and a list of the differences if they
-differ. CI runs the smoke pipeline on the local pool and on Ray and checks them with this.
+What is compared: the DVC hash (dvc.lock) of every output under data/ (the grasp store, the checkpoints), every
+metric of `dvc metrics show`, and the whole content of every evaluation results file and push-gain check
+(``reports/**/results.json``, ``reports/**/push_gain.json``: every episode), each without the values that measure
+the run rather than its result (wall times, rates per second, worker counts, the executor, where a resumed
+collection started). Exit status 1 and a list of the differences if they differ. ``check --executor ray`` also
+fails unless those files say they ran on that executor. CI runs the smoke pipeline on the local pool and on Ray
+and checks them with this.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import subprocess
 import sys
@@ -19,7 +23,7 @@ from pathlib import Path
 
 import yaml
 
-RUN_KEYS = {"workers", "resumed_at_scene"}  # besides wall times, keys in seconds ("_s") and rates ("per_s")
+RUN_KEYS = {"workers", "resumed_at_scene", "executor"}  # besides wall times, keys in seconds ("_s") and rates ("per_s")
 
 
 def is_run_measure(key: str) -> bool:
@@ -53,15 +57,47 @@ def flat_metrics(shown: dict) -> dict[str, float | int | bool | None]:
     return out
 
 
+RESULT_FILES = ("reports/**/results.json", "reports/**/push_gain.json")
+
+
+def _without_run_measures(x):
+    if isinstance(x, dict):
+        return {k: _without_run_measures(v) for k, v in x.items() if not is_run_measure(str(k))}
+    if isinstance(x, list):
+        return [_without_run_measures(v) for v in x]
+    return x
+
+
+def _executors(x) -> set[str]:
+    if isinstance(x, dict):
+        return ({x["executor"]} if isinstance(x.get("executor"), str) else set()) | \
+            set().union(*(_executors(v) for v in x.values()))
+    return set()
+
+
+def result_files(root: Path = Path(".")) -> tuple[dict[str, str], dict[str, set[str]]]:
+    """({file: sha256 of its content without run measures}, {file: executors it names})."""
+    digests, executors = {}, {}
+    for pattern in RESULT_FILES:
+        for f in sorted(root.glob(pattern)):
+            doc = json.loads(f.read_text())
+            text = json.dumps(_without_run_measures(doc), sort_keys=True)
+            digests[f.as_posix()] = hashlib.sha256(text.encode()).hexdigest()[:16]
+            executors[f.as_posix()] = _executors(doc)
+    return digests, executors
+
+
 def snapshot() -> dict:
     shown = json.loads(subprocess.run(["dvc", "metrics", "show", "--json"], check=True, capture_output=True,
                                       text=True).stdout or "{}")
-    return {"data": data_hashes(), "metrics": flat_metrics(shown)}
+    digests, executors = result_files()
+    return {"data": data_hashes(), "metrics": flat_metrics(shown), "results": digests,
+            "executors": {k: sorted(v) for k, v in executors.items()}}
 
 
 def differences(a: dict, b: dict) -> list[str]:
     diffs = []
-    for part in ("data", "metrics"):
+    for part in ("data", "metrics", "results"):
         for key in sorted(set(a[part]) | set(b[part])):
             va, vb = a[part].get(key, "<missing>"), b[part].get(key, "<missing>")
             if va != vb:
@@ -73,19 +109,25 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("action", choices=("snapshot", "check"))
     ap.add_argument("file", type=Path)
+    ap.add_argument("--executor", choices=("pool", "ray"), help="check: the results must say they ran on it")
     args = ap.parse_args(argv)
     now = snapshot()
     if args.action == "snapshot":
         args.file.write_text(json.dumps(now, indent=1) + "\n")
-        print(f"[compare_runs] {len(now['data'])} data outputs and {len(now['metrics'])} metrics -> {args.file}")
+        print(f"[compare_runs] {len(now['data'])} data outputs, {len(now['metrics'])} metrics and "
+              f"{len(now['results'])} results files -> {args.file}")
         return
     if not args.file.exists():
         raise SystemExit(f"{args.file}: no snapshot; write one with `python -m pipeline.compare_runs snapshot`")
     diffs = differences(json.loads(args.file.read_text()), now)
+    if args.executor:
+        diffs += [f"executor {k}: ran on {v or 'an unrecorded executor'}, expected {args.executor}"
+                  for k, v in now["executors"].items() if v != [args.executor]]
     if diffs:
         print(f"[compare_runs] {len(diffs)} differences from {args.file}:\n  " + "\n  ".join(diffs))
         sys.exit(1)
-    print(f"[compare_runs] same as {args.file}: {len(now['data'])} data outputs, {len(now['metrics'])} metrics")
+    print(f"[compare_runs] same as {args.file}: {len(now['data'])} data outputs, {len(now['metrics'])} metrics, "
+          f"{len(now['results'])} results files" + (f", all run on {args.executor}" if args.executor else ""))
 
 
 if __name__ == "__main__":

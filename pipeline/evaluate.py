@@ -16,7 +16,7 @@ from epg.baselines.settings import BaselineSettings
 from epg.evaluation.results import push_gain, summarize
 from epg.evaluation.settings import EvalSettings
 from epg.evaluation.tasks import TASKS, Config, Models, run_units, task_units
-from epg.execution import ExecutorSettings
+from epg.execution import ExecutorSettings, resolved_workers
 from epg.sim.config import SimSettings
 from epg.train.push_settings import PushSettings
 from epg.train.settings import TrainSettings
@@ -97,7 +97,7 @@ def main(argv: list[str] | None = None) -> None:
     ex = section(params, "executor", ExecutorSettings)
     workers = args.workers if args.workers is not None else es.workers  # 0: every core (or Ray cluster CPU)
     print(f"[evaluate {args.task}] {len(units)} units ({', '.join(c.name for c in configs)}) on "
-          f"{workers or 'all'} {ex.kind} workers")
+          f"{resolved_workers(workers, ex) or 'all the Ray cluster'}'s {ex.kind} workers")
     t0 = time.time()
     results = list(tqdm(run_units(units, sim_s, models, es, workers, ex), total=len(units), unit="round",
                         desc=f"evaluate {args.task}", dynamic_ncols=True))
@@ -111,7 +111,8 @@ def main(argv: list[str] | None = None) -> None:
     settings = {"method": args.method, "evaluate": asdict(es),
                 "push": {"max": ps.max, "tau": ps.tau, "reach_m": ps.reach_m},
                 "sim": asdict(sim_s), "critic_crop_px": crop, "configs": [asdict(c) for c in configs],
-                "profile": str(params.get("profile", "default")), "workers": workers, "executor": ex.kind}
+                "profile": str(params.get("profile", "default")), "workers": resolved_workers(workers, ex),
+                "executor": ex.kind}
     doc = {"task": args.task, "summary": summary, "settings": settings, "wall_s": wall, "units": results}
     if args.task == "goal" and any(c.name == f"{args.method}_no_push" for c in configs):
         doc["push_gain"] = push_gain(results, args.method, f"{args.method}_no_push")

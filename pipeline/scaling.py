@@ -100,12 +100,12 @@ def collection_scaling(params: dict, scenes: int, tmp: Path) -> dict:
             "ray_over_pool_warm": {str(w): rate[("ray", w, True)] / rate[("pool", w, False)] for w in (1, 2)}}
 
 
-def paper_scene(paper: dict, tmp: Path) -> dict:
+def paper_scene(paper: dict, scenes: int, tmp: Path) -> dict:
     sim_s = section(paper, "sim", SimSettings)
-    cs = dataclasses.replace(section(paper, "collect", CollectSettings), n_scenes=1, workers=1)
+    cs = dataclasses.replace(section(paper, "collect", CollectSettings), n_scenes=scenes, workers=1)
     labels, wall = _collect(tmp / "paper_scene.zarr", sim_s, cs, ExecutorSettings())
-    print(f"[scaling] one paper-profile collection scene: {labels} labels in {wall:.1f} s on one core")
-    return {"labels": labels, "wall_s": wall, "labels_per_core_s": labels / wall}
+    print(f"[scaling] {scenes} paper-profile collection scenes: {labels} labels in {wall:.1f} s on one core")
+    return {"scenes": scenes, "labels": labels, "wall_s": wall, "labels_per_core_s": labels / wall}
 
 
 def train_steps(paper: dict, threads: int) -> dict:
@@ -193,9 +193,10 @@ def other_rows_training(paper: dict, reports: Path, push: dict) -> dict:
 
 
 def projection(counts: dict, scene: dict, train: dict, push: dict, evals: dict, default_eval_units: dict,
-               others: dict, cores: int, gpu_ratio: float | None) -> dict:
-    """Core-hours of the simulation (independent tasks: they spread over ``cores``) and device-hours of the
-    training (one device; the non-equivariant twins are taken to cost as much as EPG's nets)."""
+               others: dict, cores: int, efficiency: float, gpu_ratio: float | None) -> dict:
+    """Core-hours of the simulation (independent tasks: they spread over ``cores`` at the parallel ``efficiency``
+    measured here from 1 to 2 workers) and device-hours of the training (one device; the non-equivariant twins
+    are taken to cost as much as EPG's nets)."""
     collect_core_h = counts["labels"] / scene["labels_per_core_s"] / 3600
     eval_core_h = 0.0  # each (row, task) of the default run, scaled by how much more the paper protocol asks
     for key, e in evals.items():
@@ -213,8 +214,9 @@ def projection(counts: dict, scene: dict, train: dict, push: dict, evals: dict, 
            "graspnet_h_cpu": graspnet_h, "criticnet_h_cpu": criticnet_h, "train_push_h": push_h,
            "other_rows_training_h": others, "step1_training_h_cpu_all_rows": step1_h,
            "bandit_and_baselines_h_all_rows": bandit_h,
-           "wall_h_simulation": (collect_core_h + eval_core_h) / cores,
-           "wall_h_total_cpu_training": (collect_core_h + eval_core_h) / cores + step1_h + bandit_h}
+           "parallel_efficiency": efficiency,
+           "wall_h_simulation": (collect_core_h + eval_core_h) / (cores * efficiency)}
+    out["wall_h_total_cpu_training"] = out["wall_h_simulation"] + step1_h + bandit_h
     if gpu_ratio is not None:
         out["gpu_step_ratio"] = gpu_ratio
         out["wall_h_total_gpu_training"] = out["wall_h_simulation"] + step1_h * gpu_ratio + bandit_h
@@ -233,6 +235,7 @@ def default_units(default: dict) -> dict:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenes", type=int, default=16, help="scenes per collection run of the scaling figure")
+    ap.add_argument("--paper-scenes", type=int, default=2, help="collection scenes at the paper's settings")
     ap.add_argument("--push-steps", type=int, default=10)
     ap.add_argument("--threads", type=int, default=2, help="torch threads of the training-step measurement")
     ap.add_argument("--cores", type=int, default=64, help="cores of the projected machine or cluster")
@@ -248,7 +251,7 @@ def main(argv: list[str] | None = None) -> None:
         tmp = Path(tmp)
         doc = {"command": "python -m pipeline.scaling " + " ".join(argv if argv is not None else sys.argv[1:]),
                "collection": collection_scaling(default, args.scenes, tmp),
-               "paper_scene": paper_scene(paper, tmp),
+               "paper_scene": paper_scene(paper, args.paper_scenes, tmp),
                "train_step_cpu": train_steps(paper, args.threads),
                "train_push": push_steps(paper, default, args.push_steps, args.threads, tmp),
                "evaluation": evaluation_costs(Path("reports"))}
@@ -258,7 +261,7 @@ def main(argv: list[str] | None = None) -> None:
     doc["projection"] = projection(doc["paper_counts"], doc["paper_scene"], doc["train_step_cpu"], doc["train_push"],
                                    doc["evaluation"], doc["default_eval_units"],
                                    other_rows_training(paper, Path("reports"), doc["train_push"]), args.cores,
-                                   args.gpu_step_ratio)
+                                   doc["collection"]["speedup_2_workers"]["pool"] / 2, args.gpu_step_ratio)
     (out / "scaling.json").write_text(json.dumps(doc, indent=1) + "\n")
     p = doc["projection"]
     print(f"[scaling] paper profile: collection {p['collect_core_h']:.0f} core-h, evaluation (every row) "

@@ -14,7 +14,7 @@ import torch
 
 from epg.devices import resolve_device
 from epg.evaluation.push_gain_tasks import PUSHERS, CheckSetup, run_check
-from epg.execution import ExecutorSettings
+from epg.execution import ExecutorSettings, resolved_workers
 from epg.models.checkpoint import load_checkpoint, save_checkpoint
 from epg.models.factory import build_pushnet
 from epg.policy.episodes import PushEpisodes
@@ -44,6 +44,7 @@ def main(argv: list[str] | None = None) -> None:
     params = load_params(args.params)
     sim_s = section(params, "sim", SimSettings)
     ps = section(params, "push", PushSettings)
+    ex = section(params, "executor", ExecutorSettings)  # read now: a bad value fails before the training, not after
     ms = model_settings(params, sim_s.image_size)
     crop = section(params, "train_critic", TrainSettings).crop_px  # the crop CriticNet was trained on
     for path in (args.graspnet, args.criticnet):
@@ -103,8 +104,9 @@ def main(argv: list[str] | None = None) -> None:
         setup = CheckSetup(sim_s, os.path.abspath(args.graspnet), os.path.abspath(args.critic_out),
                            os.path.abspath(args.out), crop, ps.masks, ps.max, ps.reach_m, tuple(ps.eval_objects),
                            pushers=PUSHERS if ps.max > 0 else ())
-        gain, shots = run_check(setup, ps.eval_targets, ps.workers, section(params, "executor", ExecutorSettings)) \
+        gain, shots = run_check(setup, ps.eval_targets, ps.workers, ex) \
             if ps.eval_targets else ({"targets": 0, "episodes": []}, [])
+        gain["executor"], gain["workers"] = ex.kind, resolved_workers(ps.workers, ex)  # how the check ran
         write_json(reports / "push_gain.json", gain)
         for name in {n for n, _ in shots}:
             for i, img in enumerate([im for n, im in shots if n == name], 1):

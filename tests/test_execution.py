@@ -36,16 +36,13 @@ def test_results_come_back_in_task_order_with_the_worker_state(kind, workers):
     assert out == [(i, i * i + 7) for i in range(9)]
 
 
-def test_a_ray_task_lost_with_its_worker_is_rerun():
-    import psutil
-
+def test_a_ray_task_lost_with_its_worker_is_rerun(busy_ray_worker):
     killed = []
 
     def kill_a_busy_worker():
         deadline = time.time() + 60
         while time.time() < deadline and not killed:
-            for p in psutil.process_iter(["cmdline"]):
-                if " ".join(p.info["cmdline"] or []).startswith("ray::_ray_task"):  # a worker inside a task
+            for p in filter(None, [busy_ray_worker(os.getpid())]):
                     os.kill(p.pid, signal.SIGKILL)
                     killed.append(p.pid)
                     break
@@ -79,9 +76,15 @@ def test_a_running_cluster_is_joined_by_its_address_and_left_running(tmp_path):
         port = s.getsockname()[1]
     address = f"127.0.0.1:{port}"
     env = {k: v for k, v in os.environ.items() if k not in ("RAY_ADDRESS", "RAY_AUTH_MODE")}
-    subprocess.run(["ray", "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false",
-                    "--node-ip-address=127.0.0.1"], check=True, capture_output=True, env=env, timeout=120)
+    head = subprocess.Popen(["ray", "start", "--head", "--block", f"--port={port}", "--num-cpus=2",
+                             "--include-dashboard=false", "--node-ip-address=127.0.0.1"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
+        for _ in range(120):  # until the head answers
+            if subprocess.run(["ray", "status", f"--address={address}"], capture_output=True,
+                              env={**env, "RAY_AUTH_MODE": "token"}, timeout=60).returncode == 0:
+                break
+            time.sleep(1)
         driver = ("from tests.test_execution import _init, _task\n"
                   "from epg.execution import ExecutorSettings, run_ordered\n"
                   "print(list(run_ordered(_task, range(5), 0, _init, (3,), ExecutorSettings(kind='ray'))))\n")
@@ -93,5 +96,6 @@ def test_a_running_cluster_is_joined_by_its_address_and_left_running(tmp_path):
         status = subprocess.run(["ray", "status", f"--address={address}"], capture_output=True, text=True,
                                 env={**env, "RAY_AUTH_MODE": "token"}, timeout=120)
         assert status.returncode == 0 and "/2.0 CPU" in status.stdout, status.stdout + status.stderr
-    finally:
-        subprocess.run(["ray", "stop", "--force"], capture_output=True, timeout=120)
+    finally:  # this test's cluster only (not `ray stop`, which stops every Ray of the user)
+        os.killpg(head.pid, signal.SIGTERM)
+        head.wait(timeout=120)

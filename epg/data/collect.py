@@ -140,6 +140,10 @@ def _init_worker(sim_settings: SimSettings, cs: CollectSettings) -> None:
     _WORKER["cs"] = cs
 
 
+def _close_worker() -> None:
+    _WORKER.pop("sim").close()
+
+
 def _run_scene(scene_id: int) -> tuple[int, dict]:
     return scene_id, collect_scene(_WORKER["sim"], _WORKER["cs"], scene_id)
 
@@ -149,7 +153,7 @@ def iter_scenes(sim_settings: SimSettings, cs: CollectSettings, start: int,
     """Yield (scene_id, arrays) for scenes start..n_scenes-1, in order, from cs.n_workers workers (the local pool
     or Ray: ``executor``); each scene draws from its own seed stream, so the arrays do not depend on either."""
     yield from run_ordered(_run_scene, range(start, cs.n_scenes), cs.workers, _init_worker, (sim_settings, cs),
-                           executor)
+                           executor, teardown=_close_worker)
 
 
 def to_batch(results: list[dict], rgb: bool) -> Batch:

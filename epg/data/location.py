@@ -14,6 +14,8 @@ import zarr
 
 
 class StoreLocation:
+    """A store's place: ``path`` for a local folder, else ``fs`` / ``fs_path`` of its fsspec filesystem."""
+
     def __init__(self, where: str | Path):
         self.text = str(where)
         self.is_url = "://" in self.text

@@ -85,8 +85,11 @@ class GraspStoreWriter:
                 root = self.path.open_group("r+")
                 same = root.attrs.get("kind") == KIND and root.attrs.get("fingerprint") == fingerprint and \
                     root.attrs.get("schema_version") == SCHEMA_VERSION
-            except Exception:  # not a readable store: start over
-                same = False
+            except Exception as e:
+                if self.path.is_url:  # a network, permission or credentials error must not delete a store
+                    raise StoreError(f"{self.path}: cannot open the store to resume it ({e}); nothing was "
+                                     f"deleted. Fix the access, or remove the store yourself to start over") from e
+                same = False  # a local folder that is not a readable store: start over
             if not same:
                 self.path.remove()
             else:
@@ -139,8 +142,12 @@ class GraspStore:
     """Read-only, validated view of a store. Arrays are zarr arrays (lazy); ``load(name)`` reads one whole."""
 
     def __init__(self, path: str | Path, require_complete: bool = True):
-        self.path = StoreLocation(path)
-        if not self.path.exists():
+        try:
+            self.path = StoreLocation(path)
+            found = self.path.exists()
+        except Exception as e:  # a bad URL, a missing fsspec backend, credentials
+            raise StoreError(f"{path}: cannot reach the store ({e})") from e
+        if not found:
             raise StoreError(f"{self.path}: no grasp store here (run `dvc repro collect` first)")
         try:
             self.root = self.path.open_group("r")

@@ -24,11 +24,20 @@ class _StepOne(L.LightningModule):
         return torch.optim.Adam(self.net.parameters(), lr=self.lr, weight_decay=self.weight_decay)
 
     def _guard(self, loss: torch.Tensor) -> torch.Tensor | None:
-        """Stop training on a non-finite loss; the last good checkpoint (saved after each finite epoch) stays."""
-        if not torch.isfinite(loss):
+        """Stop training on a non-finite loss; the last good checkpoint (saved after each finite epoch) stays.
+
+        Under DDP every rank takes the same decision (a non-finite loss on any rank stops all of them) and skips
+        the step with a zero loss rather than None, so that no rank waits in a gradient all-reduce alone."""
+        finite = bool(torch.isfinite(loss))
+        world = self.trainer.world_size if self._trainer is not None else 1
+        if world > 1:
+            finite = self.trainer.strategy.reduce_boolean_decision(finite, all=True)
+        if not finite:
             self.nan_stop = True
             self.trainer.should_stop = True
             print(f"[train] non-finite loss at step {self.global_step}: stopping; keeping the last good checkpoint")
+            if world > 1:
+                return sum(p.sum() for p in self.net.parameters()) * 0.0  # finite zero gradients, on every rank
             return None
         self._train_losses.append(float(loss.detach()))
         self.log("train_loss", loss, prog_bar=True, on_step=True, on_epoch=False)

@@ -9,8 +9,10 @@ draws (augmentation angle, label subset) from (seed, epoch, item), never from th
 
 Under DDP (``world`` ranks) the epoch's ``length`` items are the same stream, dealt out: rank r takes positions
 r, r + world, r + 2 world, ... (``length // world`` of them, so every rank runs as many steps). The ranks' items
-are disjoint, their union is the single-device epoch (up to the ``length % world`` dropped), and each rank's
-share depends only on (seed, epoch, rank, world).
+are disjoint and each rank's share depends only on (seed, epoch, rank, world). With ``steps_per_epoch: 0`` (the
+paper profile) their union is the single-device epoch, one permutation (up to ``length % world`` dropped); with
+``steps_per_epoch`` set, every rank takes that many batches, so an epoch holds ``world`` times more items and
+results depend on the world size (through that and through the global batch of ``world x batch_size``).
 """
 
 from __future__ import annotations

@@ -113,19 +113,16 @@ def test_killed_collection_resumes_without_losing_or_repeating_a_scene(reference
         assert np.array_equal(a[name][:], b[name][:]), name
 
 
-def test_ray_gives_the_pools_store_even_when_a_worker_is_killed_mid_collection(reference, tmp_path):
+def test_ray_gives_the_pools_store_even_when_a_worker_is_killed_mid_collection(reference, tmp_path, busy_ray_worker):
     """Collection on a local Ray of 2 CPUs, one of its workers SIGKILLed inside a scene: Ray reruns that scene and
     the store is byte-identical to the pool's (so DVC's hash is the same)."""
-    import psutil
-
     proc = _collect(tmp_path, "ray", {"collect": {"workers": 2}, "executor": {"kind": "ray"}}, wait=False)
     killed, deadline = None, time.time() + 120
     while killed is None and proc.poll() is None and time.time() < deadline:
-        for p in psutil.process_iter(["cmdline"]):
-            if " ".join(p.info["cmdline"] or []).startswith("ray::_ray_task"):  # a worker inside a scene
-                os.kill(p.pid, signal.SIGKILL)
-                killed = p.pid
-                break
+        p = busy_ray_worker(proc.pid)  # a worker of this collection's own Ray, inside a scene
+        if p is not None:
+            os.kill(p.pid, signal.SIGKILL)
+            killed = p.pid
         time.sleep(0.02)
     assert proc.wait(timeout=300) == 0
     assert killed is not None, "the collection finished before a Ray worker could be killed"

@@ -45,10 +45,9 @@ def _sequential(paths, n_targets):
 
 
 def test_the_check_is_the_same_on_every_executor_and_as_the_sequential_one(tiny_checkpoints):
-    import torch
-
-    torch.set_num_threads(1)  # as the check's workers
-    n = 6  # scenes of 4 and 5 objects: the last scene's targets are cut off
+    # scenes of 4 and 5 objects: the last scene's targets are cut off (tests/conftest.py runs every test on one
+    # torch thread, as the check's workers)
+    n = 6
     setup = _setup(tiny_checkpoints)
     one = run_check(setup, n, workers=1)
     assert one[0]["targets"] == n and one[0]["pushnet"]["pushes"] > 0

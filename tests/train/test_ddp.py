@@ -3,6 +3,7 @@ others', the shares make up the single-device epoch, and a real 2-process DDP ru
 trains with each rank taking its own steps and writes one checkpoint and one set of reports."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -42,6 +43,26 @@ def test_the_datamodule_gives_each_rank_steps_per_epoch_batches(synthetic_store)
         TrainSettings(devices=2).validate()
     with pytest.raises(ValueError, match="strategy must be one of"):
         TrainSettings(strategy="fsdp2").validate()
+
+
+def test_two_ddp_ranks_train_on_disjoint_samples_that_make_up_each_epoch(synthetic_store, tmp_path):
+    """A real 2-process DDP fit: what each rank trained on, per epoch, against the items its sampler was to give."""
+    from ddp_driver import SETTINGS, fingerprint  # tests/train/ is on the path of its tests
+
+    run = subprocess.run([sys.executable, str(ROOT / "tests" / "train" / "ddp_driver.py"), str(synthetic_store),
+                          str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=600,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    seen = [json.loads((tmp_path / f"rank{r}.json").read_text()) for r in range(2)]
+    data = GraspDataModule(synthetic_store, SETTINGS, "critic", augment=False)
+    for epoch in ("0", "1"):
+        a, b = seen[0][epoch], seen[1][epoch]
+        assert len(a) == len(b) == SETTINGS.steps_per_epoch * SETTINGS.batch_size
+        assert not set(a) & set(b)  # no sample on both ranks
+        # together they are the epoch's items of the single stream, dealt out between the ranks
+        stream = data.sampler_for(0, 2).items_of(int(epoch))
+        expected = {fingerprint(data.train_ds[int(epoch) * data.n_train + int(i)][0]) for i in stream}
+        assert set(a) | set(b) == expected
 
 
 def test_a_two_process_ddp_run_of_the_stage(synthetic_store, tmp_path):
