@@ -98,8 +98,9 @@ def snapshot() -> dict:
 def differences(a: dict, b: dict) -> list[str]:
     diffs = []
     for part in ("data", "metrics", "results"):
-        for key in sorted(set(a[part]) | set(b[part])):
-            va, vb = a[part].get(key, "<missing>"), b[part].get(key, "<missing>")
+        pa, pb = a.get(part, {}), b.get(part, {})
+        for key in sorted(set(pa) | set(pb)):
+            va, vb = pa.get(key, "<missing>"), pb.get(key, "<missing>")
             if va != vb:
                 diffs.append(f"{part} {key}: {va} != {vb}")
     return diffs

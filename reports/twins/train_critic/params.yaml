@@ -1,4 +1,24 @@
 # params.yaml with model.equivariant=false (pipeline.variant)
+baselines:
+  alternate_every: 25
+  epsilon_end: 0.1
+  epsilon_start: 0.5
+  gamma: 0.5
+  grasp_fraction: 0.4
+  grasp_q_threshold: 0.8
+  lr: 0.0001
+  max_objects: 15
+  max_pushes: 5
+  min_objects: 5
+  mixed_push_steps: 150
+  push_fraction: 0.3
+  push_gain_margin: 0.1
+  replay_size: 500
+  seed: 0
+  stale_actions: 10
+  steps: 1500
+  threads: 2
+  weight_decay: 2.0e-05
 collect:
   center_jitter_m: 0.004
   commit_every: 4
@@ -39,6 +59,10 @@ evaluate:
   seeds: 2
   targets_per_seed: 50
   workers: 0
+executor:
+  address: null
+  kind: pool
+  max_retries: 3
 model:
   critic_blocks: 1
   critic_widths:
@@ -93,6 +117,8 @@ push:
   steps: 900
   tau: 0.8
   threads: 2
+  twin_rotations: 6
+  workers: 0
 sim:
   finger_friction: 1.2
   grasp_depth_m: 0.025
@@ -128,12 +154,15 @@ train_critic:
   - 15
   closed_loop_scenes: 0
   crop_px: 48
+  devices: 1
   epochs: 12
   lr: 0.001
   max_labels_per_crop: 256
+  num_nodes: 1
   num_workers: 0
   seed: 0
   steps_per_epoch: 200
+  strategy: auto
   threads: 2
   val_fraction: 0.1
   weight_decay: 1.0e-05
@@ -147,12 +176,15 @@ train_grasp:
   - 15
   closed_loop_scenes: 4
   crop_px: 64
+  devices: 1
   epochs: 7
   lr: 0.001
   max_labels_per_crop: 256
+  num_nodes: 1
   num_workers: 0
   seed: 0
   steps_per_epoch: 120
+  strategy: auto
   threads: 2
   val_fraction: 0.1
   weight_decay: 1.0e-05
