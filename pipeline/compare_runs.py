@@ -5,7 +5,8 @@
 
 What is compared: the DVC hash (dvc.lock) of every output under data/ (the grasp store, the checkpoints), every
 metric of `dvc metrics show`, and the whole content of every evaluation results file and push-gain check
-(``reports/**/results.json``, ``reports/**/push_gain.json``: every episode), each without the values that measure
+(``reports/**/results.json``, ``reports/**/push_gain.json`` that dvc.lock lists as outputs: every episode), each
+without the values that measure
 the run rather than its result (wall times, rates per second, worker counts, the executor, where a resumed
 collection started). Exit status 1 and a list of the differences if they differ. ``check --executor ray`` also
 fails unless those files say they ran on that executor. CI runs the smoke pipeline on the local pool and on Ray
@@ -75,11 +76,20 @@ def _executors(x) -> set[str]:
     return set()
 
 
-def result_files(root: Path = Path(".")) -> tuple[dict[str, str], dict[str, set[str]]]:
-    """({file: sha256 of its content without run measures}, {file: executors it names})."""
+def stage_outputs(lock: Path = Path("dvc.lock")) -> set[str]:
+    """Every output path of dvc.lock's stages (files written by this run, not reports left from elsewhere)."""
+    stages = (yaml.safe_load(lock.read_text()) or {}).get("stages", {}) if lock.exists() else {}
+    return {o["path"] for s in stages.values() for o in s.get("outs", [])}
+
+
+def result_files(root: Path = Path("."), only: set[str] | None = None) -> tuple[dict[str, str], dict[str, set[str]]]:
+    """({file: sha256 of its content without run measures}, {file: executors it names}), of the files that are
+    in ``only`` (relative paths; None: every one)."""
     digests, executors = {}, {}
     for pattern in RESULT_FILES:
         for f in sorted(root.glob(pattern)):
+            if only is not None and f.relative_to(root).as_posix() not in only:
+                continue
             doc = json.loads(f.read_text())
             text = json.dumps(_without_run_measures(doc), sort_keys=True)
             digests[f.as_posix()] = hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -90,7 +100,7 @@ def result_files(root: Path = Path(".")) -> tuple[dict[str, str], dict[str, set[
 def snapshot() -> dict:
     shown = json.loads(subprocess.run(["dvc", "metrics", "show", "--json"], check=True, capture_output=True,
                                       text=True).stdout or "{}")
-    digests, executors = result_files()
+    digests, executors = result_files(only=stage_outputs())
     return {"data": data_hashes(), "metrics": flat_metrics(shown), "results": digests,
             "executors": {k: sorted(v) for k, v in executors.items()}}
 

@@ -31,6 +31,8 @@ def test_results_files_are_compared_whole_but_for_run_measures(tmp_path):
     doc["units"][0]["episodes"][0]["success"] = False
     f.write_text(json.dumps(doc))
     assert result_files(tmp_path)[0] != first  # one episode's outcome: a different result
+    # only the run's own outputs (dvc.lock): a report left from another experiment is not part of the run
+    assert result_files(tmp_path, only={"reports/other.json"}) == ({}, {})
 
 
 def test_differences_name_what_differs():
