@@ -170,15 +170,10 @@ def paper_counts(paper: dict, masks_per_obs: float) -> dict:
     obs = scenes * int(c["observations_per_scene"])
     labels = obs * masks_per_obs * int(c["grasps_per_mask"])
     val = float(g.get("val_fraction", 0.1))
-    episodes_goal = sum(es.seeds * es.rounds(n) * n for n in es.object_counts)  # one episode per target
     return {"scenes": scenes, "labels": labels,
             "graspnet_steps": int(g["epochs"]) * math.ceil(obs * (1 - val) / int(g["batch_size"])),
             "criticnet_steps": int(k["epochs"]) * math.ceil(labels * (1 - val) / int(k["batch_size"])),
-            "push_steps": int(paper["push"]["steps"]),
-            # per configuration: goal episodes, clearing rounds (as many as goal rounds), constrained iterations
-            "goal_episodes": episodes_goal,
-            "clearing_rounds": sum(es.seeds * es.rounds(n) for n in es.object_counts),
-            "constrained_iterations": len(es.constrained_cases) * es.constrained_iterations}
+            "push_steps": int(paper["push"]["steps"]), **eval_units(es)}
 
 
 def other_rows_training(paper: dict, reports: Path, push: dict) -> dict:
@@ -223,13 +218,18 @@ def projection(counts: dict, scene: dict, train: dict, push: dict, evals: dict, 
     return out
 
 
-def default_units(default: dict) -> dict:
-    from epg.evaluation.settings import EvalSettings
-
-    es = section(default, "evaluate", EvalSettings)
+def eval_units(es) -> dict:
+    """Per configuration: goal episodes (one per target), clearing rounds (as many as goal rounds), constrained
+    iterations, of an evaluation protocol (``EvalSettings``)."""
     return {"goal_episodes": sum(es.seeds * es.rounds(n) * n for n in es.object_counts),
             "clearing_rounds": sum(es.seeds * es.rounds(n) for n in es.object_counts),
             "constrained_iterations": len(es.constrained_cases) * es.constrained_iterations}
+
+
+def default_units(default: dict) -> dict:
+    from epg.evaluation.settings import EvalSettings
+
+    return eval_units(section(default, "evaluate", EvalSettings))
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -16,6 +16,21 @@ import torch.nn.functional as F
 from epg.models import ModelSettings, build_model
 
 
+def median_step_s(step, device: torch.device, repeats: int) -> float:
+    """Median seconds of ``repeats`` calls of ``step()`` after one warm-up call (allocations, cuDNN autotuning)."""
+    step()
+    times = []
+    for _ in range(repeats):
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        t0 = time.perf_counter()
+        step()
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        times.append(time.perf_counter() - t0)
+    return sorted(times)[len(times) // 2]
+
+
 def train_step_s(device: torch.device, size: int, batch: int, repeats: int, equivariant: bool = True) -> float:
     net = build_model("graspnet", ModelSettings(image_size=128, equivariant=equivariant)).to(device).train()
     opt = torch.optim.Adam(net.parameters(), lr=1e-4)
@@ -27,17 +42,7 @@ def train_step_s(device: torch.device, size: int, batch: int, repeats: int, equi
         F.binary_cross_entropy_with_logits(net(x), target).backward()
         opt.step()
 
-    step()  # warm-up: allocations, cuDNN autotuning
-    times = []
-    for _ in range(repeats):
-        if device.type == "cuda":
-            torch.cuda.synchronize()
-        t0 = time.perf_counter()
-        step()
-        if device.type == "cuda":
-            torch.cuda.synchronize()
-        times.append(time.perf_counter() - t0)
-    return sorted(times)[len(times) // 2]
+    return median_step_s(step, device, repeats)
 
 
 def critic_step_s(device: torch.device, size: int, batch: int, repeats: int) -> float:
@@ -52,17 +57,7 @@ def critic_step_s(device: torch.device, size: int, batch: int, repeats: int) -> 
         F.mse_loss(torch.sigmoid(net(x)).reshape(-1), y).backward()
         opt.step()
 
-    step()
-    times = []
-    for _ in range(repeats):
-        if device.type == "cuda":
-            torch.cuda.synchronize()
-        t0 = time.perf_counter()
-        step()
-        if device.type == "cuda":
-            torch.cuda.synchronize()
-        times.append(time.perf_counter() - t0)
-    return sorted(times)[len(times) // 2]
+    return median_step_s(step, device, repeats)
 
 
 def main(argv: list[str] | None = None) -> None:
