@@ -93,6 +93,10 @@ train_critic:
   batch_size: 16
   lr: 0.001
   crop_px: 48
+  closed_loop_counts:
+  - 5
+  - 10
+  - 15
   closed_loop_scenes: 0
   accelerator: auto
   strategy: auto
@@ -103,10 +107,6 @@ train_critic:
   max_labels_per_crop: 256
   val_fraction: 0.1
   augment: null
-  closed_loop_counts:
-  - 5
-  - 10
-  - 15
   num_workers: 0
   threads: 2
 push:

@@ -186,7 +186,7 @@ def act(args) -> dict:
     from epg.sim.config import SimSettings
     from epg.sim.masks import DepthEdgeMasks
     from epg.train.push_settings import PushSettings
-    from epg.train.settings import TrainSettings
+    from epg.train.settings import CriticTrainSettings
     from pipeline.params import load_params, section
 
     if args.pixel_size_m <= 0 or args.pixel_size_m > 0.05:
@@ -196,7 +196,7 @@ def act(args) -> dict:
                          f"nets (or run from the repository root)")
     params = load_params(args.params)
     sim_s, ps = section(params, "sim", SimSettings), section(params, "push", PushSettings)
-    crop = section(params, "train_critic", TrainSettings).crop_px
+    crop = section(params, "train_critic", CriticTrainSettings).crop_px
     for name in DEFAULT_MODELS:
         if not Path(getattr(args, name)).exists():
             raise InputError(f"--{name} {getattr(args, name)}: no checkpoint; train with `dvc repro` first")

@@ -32,12 +32,13 @@ KINDS = ("pool", "ray")
 
 
 @dataclass(frozen=True)
-class ExecutorSettings:
-    kind: str = "pool"
+class ExecutorSettings:  # where collect and evaluation run tasks (epg/execution.py); results do not depend on it
+    kind: str = "pool"  # pool: local processes; ray: Ray tasks (README: "Running the paper profile on a cluster")
     """"pool": local worker processes (fork); "ray": Ray tasks on a local Ray or a cluster."""
-    address: str | None = None
+    address: str | None = None  # e.g. auto or ray://head:10001; null: $RAY_ADDRESS, else a local Ray of `workers`
+    # CPUs
     """Ray cluster to join (e.g. "ray://head:10001" or "auto"); None: $RAY_ADDRESS, else a local Ray."""
-    max_retries: int = 3
+    max_retries: int = 3  # Ray: reruns of a task lost with its worker or node
     """Ray: how many times a task lost with its worker or node is rerun."""
 
     def validate(self) -> ExecutorSettings:

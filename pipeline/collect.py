@@ -18,19 +18,18 @@ from epg.sim.objects import catalog
 from pipeline.common import finish, stage_parser, tracked
 from pipeline.params import load_params, section
 
-CODE = ["epg/sim", "epg/data/collect.py", "epg/action_space.py", "epg/gripper_geometry.py"]
+CODE = ("epg.data.collect",)  # the library code that makes a store: its import closure is fingerprinted
 
 
 def code_fingerprint() -> str:
-    """Hash of the source that determines the store's content."""
+    """Hash of the source that determines the store's content: every file the collection code imports."""
     import hashlib
 
-    root = Path(__file__).resolve().parents[1]
+    from epg.tools.closure import ROOT, import_closure
+
     h = hashlib.sha256()
-    for entry in CODE:
-        p = root / entry
-        for f in sorted(p.rglob("*.py")) if p.is_dir() else [p]:
-            h.update(f.relative_to(root).as_posix().encode() + f.read_bytes())
+    for rel in import_closure(CODE):
+        h.update(rel.encode() + (ROOT / rel).read_bytes())
     return h.hexdigest()[:16]
 
 

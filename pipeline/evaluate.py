@@ -11,12 +11,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from epg.baselines.rows import ROWS
-from epg.baselines.settings import BaselineSettings
 from epg.evaluation.results import push_gain, summarize
 from epg.evaluation.settings import EvalSettings
 from epg.evaluation.tasks import TASKS, Config, Models, run_units, task_units
 from epg.execution import ExecutorSettings, resolved_workers
+from epg.methods import Row, find, resolve, results_dir
 from epg.sim.config import SimSettings
 from epg.train.push_settings import PushSettings
 from epg.train.settings import TrainSettings
@@ -24,75 +23,67 @@ from pipeline.common import stage_parser, tracked, write_json
 from pipeline.params import load_params, section
 
 RATES = {"goal": ("gsr", "me"), "clearing": ("gsr", "dr"), "constrained": ("success",)}  # each task's rates
-LABELS = {"epg": "EPG", "epg_no_push": "EPG, no push", "epg_depth": "EPG, depth-only masks",
-          "epg_sim": "EPG, exact masks", **{k: r.label for k, r in ROWS.items() if k != "epg"},
-          **{f"{k}_no_push": f"{r.label}, no push" for k, r in ROWS.items() if k != "epg"}}
 
 
-def configs_for(task: str, es: EvalSettings, ps: PushSettings, method: str = "epg",
-                bs: BaselineSettings | None = None) -> list[Config]:
-    """The table rows a task evaluates for a method. EPG: with ``push.max`` pushes, without pushes (the push-gain
-    chart's reference, Table II's "without"), and (goal task) with each further mask source. Another method: its
-    row (with its own threshold where its own grasp net scores), and without pushes where the tables need it."""
-    if task not in ROWS[method].tasks:
-        raise ValueError(f"method {method!r} is not evaluated on the {task} task (its tasks: {ROWS[method].tasks})")
-    if method == "epg_non_equi":  # EPG's rule on the twins' checkpoints, with and without pushes (push gain)
-        rows = [Config(method, es.masks[0], ps.max, ps.tau, ps.reach_m)]
-        return rows + [Config(f"{method}_no_push", es.masks[0], 0, ps.tau, ps.reach_m)] if ps.max > 0 else rows
-    if method != "epg":
-        own_scorer = method in ("xu2021", "wang2022", "wang_grasp_epg_push")  # scored by the baseline's grasp Q
-        tau = (bs or BaselineSettings()).grasp_q_threshold if own_scorer else ps.tau
-        rows = [Config(method, es.masks[0], ps.max, tau, ps.reach_m, method)]
-        if ROWS[method].no_push_reference and ps.max > 0 and task != "constrained":
-            rows.append(Config(f"{method}_no_push", es.masks[0], 0, tau, ps.reach_m, method))
-        return rows
-    main = Config("epg", es.masks[0], ps.max, ps.tau, ps.reach_m)
-    rows = [main]
-    if ps.max > 0:  # with push.max = 0 the two are the same policy
-        rows.append(Config("epg_no_push", es.masks[0], 0, ps.tau, ps.reach_m))
-    if task == "goal":
-        rows += [Config(f"epg_{m}", m, ps.max, ps.tau, ps.reach_m) for m in es.masks[1:] if m != es.masks[0]]
+def configs_for(task: str, es: EvalSettings, ps: PushSettings, row: Row, tau: float) -> list[Config]:
+    """The configurations a task evaluates for a row: with ``push.max`` pushes (grasp threshold ``tau``, the
+    row's own), without pushes where the row's ``no_push_tasks`` ask (the push-gain chart's reference, Table II's
+    "without"), and (goal task) with each further mask source where the row has ``mask_variants``."""
+    if task not in row.tasks:
+        raise ValueError(f"method {row.name!r} is not evaluated on the {task} task (its tasks: {row.tasks})")
+    rows = [Config(row.name, es.masks[0], ps.max, tau, ps.reach_m, row.method)]
+    if ps.max > 0 and task in row.no_push_tasks:  # with push.max = 0 the two are the same policy
+        rows.append(Config(f"{row.name}_no_push", es.masks[0], 0, tau, ps.reach_m, row.method))
+    if task == "goal" and row.mask_variants:
+        rows += [Config(f"{row.name}_{m}", m, ps.max, tau, ps.reach_m, row.method)
+                 for m in es.masks[1:] if m != es.masks[0]]
     return rows
 
 
-def _baseline_paths(items: list[str]) -> tuple[tuple[str, str], ...]:
-    out = []
+def row_threshold(params: dict, row: Row) -> float:
+    """The row's grasp threshold from this run's params (``row.threshold``, e.g. push.tau)."""
+    name, key = row.threshold.split(".")
+    return getattr(section(params, name, resolve(row.threshold_settings)), key)
+
+
+def net_paths(row: Row, items: list[str]) -> dict[str, str]:
+    """{role: checkpoint path} of the row's nets: the registry's paths, with ``--net ROLE=PATH`` overrides."""
+    paths = {n.role: n.path for n in row.nets}
     for item in items:
-        name, sep, path = item.partition("=")
+        role, sep, path = item.partition("=")
         if not sep:
-            raise SystemExit(f"--baseline {item!r}: expected NAME=PATH, "
-                             f"e.g. wang2022=data/models/baselines/wang2022.pt")
+            raise SystemExit(f"--net {item!r}: expected ROLE=PATH, e.g. graspnet=data/models/graspnet.pt")
+        if role not in paths:
+            raise SystemExit(f"--net {item!r}: row {row.name!r} has no net {role!r}; its nets: {sorted(paths)}")
+        paths[role] = path
+    for role, path in paths.items():
         if not Path(path).exists():
-            raise FileNotFoundError(f"{path}: no {name} checkpoint; run `dvc repro` for the stage that writes it")
-        out.append((name, path))
-    return tuple(out)
+            stage = " or ".join(row.trained_by) or "the stage that writes it"
+            raise FileNotFoundError(f"{path}: no {role} checkpoint for row {row.name!r}; run `dvc repro {stage}`")
+    return paths
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = stage_parser(__doc__, graspnet="data/models/graspnet.pt", criticnet="data/models/criticnet_finetuned.pt",
-                      pushnet="data/models/pushnet.pt", out=None)
+    ap = stage_parser(__doc__, out=None)
     ap.add_argument("--task", required=True, choices=TASKS)
-    ap.add_argument("--method", default="epg", choices=sorted(ROWS), help="the table row(s) to evaluate")
-    ap.add_argument("--baseline", action="append", default=[], metavar="NAME=PATH",
-                    help="a baseline checkpoint the method needs (xu2021, wang2022, pushnet_wang_grasp)")
+    ap.add_argument("--method", default="epg", help="the table row to evaluate (a row of epg.methods)")
+    ap.add_argument("--net", action="append", default=[], metavar="ROLE=PATH",
+                    help="another checkpoint for one of the row's nets (default: the registry's paths)")
     ap.add_argument("--workers", type=int, default=None, help="override evaluate.workers (results do not change)")
     args = ap.parse_args(argv)
-    out = Path(args.out or f"reports/evaluate/{args.task}")
+    row = find(args.method)
+    out = Path(args.out or results_dir(row, args.task))
     params = load_params(args.params)
     sim_s = section(params, "sim", SimSettings)
     ps = section(params, "push", PushSettings)
     es = section(params, "evaluate", EvalSettings)
-    bs = section(params, "baselines", BaselineSettings)
     crop = section(params, "train_critic", TrainSettings).crop_px
-    epg_nets = {"epg": (1, 1, 1), "epg_non_equi": (1, 1, 1), "epg_grasp_wang_push": (1, 1, 0)}.get(args.method,
-                                                                                                  (0, 0, 0))
-    paths = [p if need else None for p, need in zip((args.graspnet, args.criticnet, args.pushnet), epg_nets,
-                                                     strict=True)]
-    for path in paths:
-        if path and not Path(path).exists():
-            raise FileNotFoundError(f"{path}: no checkpoint; run `dvc repro train_push` first")
-    models = Models(*paths, crop, _baseline_paths(args.baseline))
-    configs = configs_for(args.task, es, ps, args.method, bs)
+    paths = net_paths(row, args.net)
+    loaders = {n.role: n.loader for n in row.nets}
+    epg_roles = ("graspnet", "criticnet", "pushnet")
+    models = Models(*(paths.get(r) for r in epg_roles), crop,
+                    tuple((r, p, loaders[r]) for r, p in paths.items() if r not in epg_roles))
+    configs = configs_for(args.task, es, ps, row, row_threshold(params, row))
     units = task_units(args.task, configs, es)
     ex = section(params, "executor", ExecutorSettings)
     workers = args.workers if args.workers is not None else es.workers  # 0: every core (or Ray cluster CPU)
@@ -121,7 +112,7 @@ def main(argv: list[str] | None = None) -> None:
     metrics = _metrics(args.task, summary, doc.get("push_gain"), wall)
     write_json(out / "metrics.json", metrics)
     _write_table(args.task, summary, out / "table.csv")
-    _pictures(traces, sim_s, out / "pictures", es.pictures)
+    _pictures(traces, sim_s, out / "pictures", es.pictures, row)
     if not args.no_mlflow:
         _log_runs(args.task, summary, settings, params)
     print(f"[evaluate {args.task}] {wall:.0f} s; " + "; ".join(
@@ -162,7 +153,7 @@ def _write_table(task: str, summary: dict, path: Path) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def _pictures(traces: list, sim_s: SimSettings, folder: Path, per_config: int) -> None:
+def _pictures(traces: list, sim_s: SimSettings, folder: Path, per_config: int, row: Row) -> None:
     from epg.report.draw import save_png
     from epg.report.episodes import episode_pair
 
@@ -175,10 +166,10 @@ def _pictures(traces: list, sim_s: SimSettings, folder: Path, per_config: int) -
         if i > per_config:
             continue
         if "pushes" not in tr:  # clearing: the scene at the start and at the end of the episode
-            save_png(folder / f"{config}_{i}.png", _clearing_pair(tr, f"{LABELS.get(config, config)}, {key} objects"))
+            save_png(folder / f"{config}_{i}.png", _clearing_pair(tr, f"{row.config_label(config)}, {key} objects"))
             continue
         img = episode_pair(sim_s.action_space, tr["start"], tr["pushes"], tr["end"], tr.get("grasp"),
-                           tr.get("success", False), sim_s.push_distance_m, f"{LABELS.get(config, config)}, {key}")
+                           tr.get("success", False), sim_s.push_distance_m, f"{row.config_label(config)}, {key}")
         save_png(folder / f"{config}_{i}.png", img)
 
 

@@ -1,7 +1,7 @@
-"""Reading params.yaml: every stage's settings, as composed from pipeline/conf (see pipeline/compose.py).
+"""Reading params.yaml: every stage's settings, as composed from pipeline/conf (see epg/tools/compose.py).
 
 params.yaml holds concrete values only: the size (``profile``) was applied when it was composed, by
-`dvc exp run -S profile=...` or `python -m pipeline.compose profile=...`, and any explicit `-S` override after it.
+`dvc exp run -S profile=...` or `python -m epg.tools.compose profile=...`, and any explicit `-S` override after it.
 Each stage reads only its own sections, which are the params its dvc.yaml entry lists.
 """
 
@@ -23,19 +23,29 @@ def load_params(path: str | os.PathLike = "params.yaml") -> dict[str, Any]:
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"{path}: no params file here (run the stage from the repository root, or write "
-                                f"one with `python -m pipeline.compose`)")
+                                f"one with `python -m epg.tools.compose`)")
     raw = yaml.safe_load(path.read_text()) or {}
     if not isinstance(raw, dict):
         raise ValueError(f"{path}: expected a mapping of sections, got {type(raw).__name__}")
     if "profiles" in raw:
         raise ValueError(f"{path}: has a 'profiles' section: sizes now live in pipeline/conf/profile/; rewrite "
-                         f"params.yaml with `python -m pipeline.compose [profile=smoke|paper]`")
+                         f"params.yaml with `python -m epg.tools.compose [profile=smoke|paper]`")
     raw["_path"] = str(path)
     return raw
 
 
-def section(params: dict[str, Any], name: str, cls: type[T]) -> T:
-    """The typed, validated settings of one section (errors name the file, the profile and the key)."""
+def section(params: dict[str, Any], name: str, cls: type[T] | None = None) -> T:
+    """The typed, validated settings of one section (errors name the file, the profile and the key).
+
+    ``cls`` defaults to the section's class in ``epg.tools.settings_yaml.SECTIONS`` (the one place that maps
+    sections to classes); pass it only to name the type for a type checker.
+    """
+    if cls is None:
+        from epg.tools.settings_yaml import SECTIONS
+
+        if name not in SECTIONS:
+            raise ValueError(f"{name!r} is not a params section; sections: {list(SECTIONS)}")
+        cls = SECTIONS[name]
     where = f"{params.get('_path', 'params.yaml')} ({params.get('profile', 'default')} profile): {name}"
     return from_mapping(cls, params.get(name, {}), where)
 

@@ -7,48 +7,50 @@ import json
 import subprocess
 from pathlib import Path
 
-from epg.baselines.rows import ROWS
 from epg.evaluation.results import push_gain
+from epg.methods import all_rows, all_stages, results_dir
 from epg.report.evaluation import (
-    TABLE_I_ORDER,
     push_gain_chart,
     push_gain_table,
     table_one,
     table_one_counts,
+    table_order,
     table_three,
     table_two,
     table_two_counts,
 )
 from pipeline.common import stage_parser
 
-STAGES = ("collect", "train_grasp", "train_critic", "train_push")
-# training stages of the other rows: (report folder, what it trains)
-ROW_STAGES = {"baselines/xu2021": "Xu et al. 2021", "baselines/wang2022": "Wang et al. 2022",
-              "baselines/pushnet_wang_grasp": "PushNet vs Wang's grasp", "twins/train_grasp": "twin GraspNet",
-              "twins/train_critic": "twin CriticNet", "twins/train_push": "twin PushNet"}
-# push-gain series: label -> (row with pushes, row without, results files they are in)
-GAIN_SERIES = {"EPG (ours)": ("epg", "epg_no_push"), "Wang et al. 2022": ("wang2022", "wang2022_no_push"),
-               "Xu et al. 2021": ("xu2021", "xu2021_no_push"),
-               "Wang (grasp) + EPG (push)": ("wang_grasp_epg_push", "wang2022_no_push"),
-               "Wang (push) + EPG (grasp)": ("epg_grasp_wang_push", "epg_no_push"),
-               "EPG, non-equivariant": ("epg_non_equi", "epg_non_equi_no_push")}
+STAGES = ("collect", "train_grasp", "train_critic", "train_push")  # EPG's: their metrics are always read
+
+
+def _training_stages() -> dict[str, str]:
+    """{reports folder: stage} of every other row's training stage (registry order)."""
+    out = {}
+    for stage in all_stages():
+        for m in stage.metrics:
+            folder = m.removeprefix("reports/").removesuffix("/metrics.json")
+            if stage.name not in STAGES:
+                out[folder] = stage.name
+    return out
 
 
 def _merged(ev: dict, rows: dict, task: str) -> dict:
-    """One task's summaries of every row (EPG's and the other methods'), in Table I's order where it applies."""
+    """One task's summaries of every row (EPG's and the other methods'), in the paper's row order."""
     summary = dict(ev[task]["summary"])
     for by_task in rows.values():
         if task in by_task:
             summary.update(by_task[task]["summary"])
-    order = {k: i for i, k in enumerate(TABLE_I_ORDER)}
-    return {"summary": dict(sorted(summary.items(), key=lambda kv: order.get(kv[0], len(order))))}
+    return {"summary": {c: summary[c] for c in table_order(summary, all_rows())}}
 
 
 def _gains(ev: dict, rows: dict) -> dict:
     """Every push-gain series whose rows were evaluated, paired on the same targets (same scenes and masks)."""
     units = list(ev["goal"]["units"]) + [u for by in rows.values() if "goal" in by for u in by["goal"]["units"]]
     configs = {u["config"] for u in units}
-    return {label: push_gain(units, a, b) for label, (a, b) in GAIN_SERIES.items() if a in configs and b in configs}
+    pairs = {r.label: r.gain_pair for r in all_rows().values() if r.gain_pair}
+    pairs = dict(sorted(pairs.items(), key=lambda kv: kv[1][0] != "epg"))  # EPG's series first
+    return {label: push_gain(units, a, b) for label, (a, b) in pairs.items() if a in configs and b in configs}
 
 
 def _load(path: Path) -> dict:
@@ -81,10 +83,13 @@ def main(argv: list[str] | None = None) -> None:
     stage_metrics = {s: _load(reports / s / "metrics.json") for s in STAGES}
     # the other rows: each is its own stage; one not run (e.g. `python -m pipeline.report` after part of the
     # pipeline) is listed as missing rather than failing the report
-    rows = {m: {t: _load(f) for t in r.tasks if (f := reports / "evaluate" / m / t / "results.json").exists()}
-            for m, r in ROWS.items() if m != "epg"}
-    missing = [f"{m} ({t})" for m, r in ROWS.items() if m != "epg" for t in r.tasks if t not in rows[m]]
-    row_metrics = {s: _load(f) if (f := reports / s / "metrics.json").exists() else {} for s in ROW_STAGES}
+    registry = all_rows()
+    rows = {m: {t: _load(f) for t in r.tasks
+                if (f := reports / Path(results_dir(r, t)).relative_to("reports") / "results.json").exists()}
+            for m, r in registry.items() if m != "epg"}
+    missing = [f"{m} ({t})" for m, r in registry.items() if m != "epg" for t in r.tasks if t not in rows[m]]
+    row_stages = _training_stages()
+    row_metrics = {s: _load(f) if (f := reports / s / "metrics.json").exists() else {} for s in row_stages}
     # each task's own settings: a stage reruns on its own keys only, so the others' copies may be older
     es, push = ev["goal"]["settings"]["evaluate"], ev["goal"]["settings"]["push"]
     es_clear, es_con = ev["clearing"]["settings"]["evaluate"], ev["constrained"]["settings"]["evaluate"]
@@ -103,7 +108,7 @@ def main(argv: list[str] | None = None) -> None:
     walls = {"collect": stage_metrics["collect"].get("wall_s")}
     walls.update({f"{s} (training)": stage_metrics[s].get("train_wall_s") for s in STAGES[1:]})
     walls.update({f"evaluate_{t}": ev[t]["wall_s"] for t in ev})
-    walls.update({f"{s} (training)": row_metrics[s].get("train_wall_s") for s in ROW_STAGES if row_metrics[s]})
+    walls.update({f"{s} (training)": row_metrics[s].get("train_wall_s") for s in row_stages if row_metrics[s]})
     walls.update({f"evaluate {m} {t}": by[t]["wall_s"] for m, by in rows.items() for t in by})
     sm = stage_metrics
     rounds = {n: max(1, round(es["targets_per_seed"] / n)) for n in counts}
@@ -142,14 +147,14 @@ def main(argv: list[str] | None = None) -> None:
         "",
         "## Table I: goal-conditioned push-grasp in clutter (GSR and ME, %)",
         "",
-        table_one(_merged(ev, rows, "goal"), counts),
+        table_one(_merged(ev, rows, "goal"), counts, registry),
         "",
         ("Rows not evaluated in this run: " + ", ".join(missing) + "." if missing else
          "Every row of the paper's table has our numbers."),
         "",
         "Counts behind our rows (a lost target, pushed out of view or hidden, is a failed attempt):",
         "",
-        table_one_counts(_merged(ev, rows, "goal"), counts),
+        table_one_counts(_merged(ev, rows, "goal"), counts, registry),
         "",
         _baseline_notes(rows, row_metrics),
         "",
@@ -170,9 +175,9 @@ def main(argv: list[str] | None = None) -> None:
     md += [
         "## Table II: clutter clearing (GSR and DR, %, without / with pushes)",
         "",
-        table_two(_merged(ev, rows, "clearing"), list(es_clear["object_counts"])),
+        table_two(_merged(ev, rows, "clearing"), list(es_clear["object_counts"]), registry),
         "",
-        table_two_counts(_merged(ev, rows, "clearing"), list(es_clear["object_counts"])),
+        table_two_counts(_merged(ev, rows, "clearing"), list(es_clear["object_counts"]), registry),
         "",
         "DR's interval treats objects as independent; they come in a few episodes each (an early end loses many "
         "at once), so it is optimistic. A mask whose grasp failed without changing the scene is passed over until "
@@ -184,7 +189,7 @@ def main(argv: list[str] | None = None) -> None:
         "`epg/sim/constrained.py`, where no grasp on the target succeeds before a push (checked by simulating "
         "every mask pixel x 18 orientations at layout seeds 0-2 in the tests).",
         "",
-        table_three(_merged(ev, rows, "constrained"), list(es_con["constrained_cases"])),
+        table_three(_merged(ev, rows, "constrained"), list(es_con["constrained_cases"]), registry),
         "",
         "## Episodes",
         "",
@@ -211,8 +216,8 @@ def main(argv: list[str] | None = None) -> None:
 
 def _baseline_notes(rows: dict, row_metrics: dict) -> str:
     """How the other rows were trained: their budgets and times, from their stages' metrics."""
-    xu, wang = row_metrics["baselines/xu2021"], row_metrics["baselines/wang2022"]
-    mixed, twin = row_metrics["baselines/pushnet_wang_grasp"], row_metrics["twins/train_push"]
+    xu, wang = row_metrics.get("baselines/xu2021", {}), row_metrics.get("baselines/wang2022", {})
+    mixed, twin = row_metrics.get("baselines/pushnet_wang_grasp", {}), row_metrics.get("twins/train_push", {})
     lines = ["How the other rows were trained (`epg/baselines/`, README \"Differences from the paper\"):", ""]
     for name, m in (("Xu et al. 2021", xu), ("Wang et al. 2022", wang)):
         if not m:

@@ -11,7 +11,7 @@ from epg.report.curves import plot_reliability
 from epg.sim.config import SimSettings
 from epg.train.datamodule import GraspDataModule
 from epg.train.modules import CriticNetModule
-from epg.train.settings import TrainSettings
+from epg.train.settings import CriticTrainSettings
 from pipeline.common import stage_parser, training_run, write_json
 from pipeline.params import load_params, model_settings, section
 
@@ -20,8 +20,8 @@ def main(argv: list[str] | None = None) -> None:
     args = stage_parser(__doc__, store="data/grasps.zarr", out="data/models/criticnet.pt",
                         reports="reports/train_critic").parse_args(argv)
     params = load_params(args.params)
-    ts = section(params, "train_critic", TrainSettings)
-    image_size = int((params.get("sim") or {}).get("image_size", SimSettings.image_size))
+    ts = section(params, "train_critic", CriticTrainSettings)
+    image_size = section(params, "sim", SimSettings).image_size  # the stage's one sim param (dvc.yaml)
     ms = model_settings(params, image_size)
     augment = (not ms.equivariant) if ts.augment is None else ts.augment
     data = GraspDataModule(args.store, ts, "critic", augment)

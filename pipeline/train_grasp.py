@@ -12,7 +12,7 @@ from epg.models.factory import build_graspnet
 from epg.sim.config import SimSettings
 from epg.train.datamodule import GraspDataModule
 from epg.train.modules import GraspNetModule
-from epg.train.settings import TrainSettings
+from epg.train.settings import GraspTrainSettings
 from pipeline.common import stage_parser, training_run
 from pipeline.params import load_params, model_settings, section
 
@@ -22,7 +22,7 @@ def main(argv: list[str] | None = None) -> None:
                         reports="reports/train_grasp").parse_args(argv)
     params = load_params(args.params)
     sim_s = section(params, "sim", SimSettings)
-    ts = section(params, "train_grasp", TrainSettings)
+    ts = section(params, "train_grasp", GraspTrainSettings)
     ms = model_settings(params, sim_s.image_size)
     augment = (not ms.equivariant) if ts.augment is None else ts.augment
     data = GraspDataModule(args.store, ts, "grasp", augment)

@@ -30,7 +30,7 @@ from epg.train.fit import seed_everything
 from epg.train.push_learner import CriticFineTuner, PushLearner
 from epg.train.push_settings import PushSettings
 from epg.train.push_train import train_push
-from epg.train.settings import TrainSettings
+from epg.train.settings import CriticTrainSettings
 from pipeline.common import finish, stage_parser, tracked, write_json
 from pipeline.params import load_params, model_settings, section
 
@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> None:
     ps = section(params, "push", PushSettings)
     ex = section(params, "executor", ExecutorSettings)  # read now: a bad value fails before the training, not after
     ms = model_settings(params, sim_s.image_size)
-    crop = section(params, "train_critic", TrainSettings).crop_px  # the crop CriticNet was trained on
+    crop = section(params, "train_critic", CriticTrainSettings).crop_px  # the crop CriticNet was trained on
     for path in (args.graspnet, args.criticnet):
         if not Path(path).exists():
             raise FileNotFoundError(f"{path}: no step-1 checkpoint; run `dvc repro train_grasp train_critic` first")

@@ -1,6 +1,6 @@
 """pipeline/compare_runs: run measures (times, rates, worker counts) are left out; results and data hashes are not."""
 
-from pipeline.compare_runs import differences, flat_metrics, is_run_measure
+from epg.tools.compare_runs import differences, flat_metrics, is_run_measure
 
 
 def test_run_measures_are_left_out_and_results_kept():
@@ -17,7 +17,7 @@ def test_run_measures_are_left_out_and_results_kept():
 def test_results_files_are_compared_whole_but_for_run_measures(tmp_path):
     import json
 
-    from pipeline.compare_runs import result_files
+    from epg.tools.compare_runs import result_files
 
     f = tmp_path / "reports" / "evaluate" / "goal" / "results.json"
     f.parent.mkdir(parents=True)

@@ -47,8 +47,9 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
         "--out", str(tmp_path / "p.pt"), "--critic-out", str(tmp_path / "cf.pt"), "--reports",
         str(reports / "train_push"))
     for task in ("goal", "clearing", "constrained"):
-        run("pipeline.evaluate", "--task", task, "--graspnet", str(tmp_path / "g.pt"), "--criticnet",
-            str(tmp_path / "cf.pt"), "--pushnet", str(tmp_path / "p.pt"), "--out", str(reports / "evaluate" / task))
+        run("pipeline.evaluate", "--task", task, "--net", f"graspnet={tmp_path / 'g.pt'}", "--net",
+            f"criticnet={tmp_path / 'cf.pt'}", "--net", f"pushnet={tmp_path / 'p.pt'}", "--out",
+            str(reports / "evaluate" / task))
     _other_rows(run, tmp_path, pfile, store, reports)
     run("pipeline.report", "--reports", str(reports))
 
@@ -121,16 +122,14 @@ def _other_rows(run, tmp_path, pfile, store, reports):
                             "--reports", str(reports / "twins" / stage), "--no-mlflow"], cwd=ROOT,
                            capture_output=True, text=True)
         assert r.returncode == 0, r.stderr[-3000:]
-    xu, wang = f"xu2021={b / 'xu2021.pt'}", f"wang2022={b / 'wang2022.pt'}"
-    for method, tasks, args in (("xu2021", ("goal", "clearing", "constrained"), ["--baseline", xu]),
-                                ("wang2022", ("goal", "clearing", "constrained"), ["--baseline", wang]),
-                                ("wang_grasp_epg_push", ("goal",), ["--baseline", wang, "--baseline",
-                                                                    f"pushnet_wang_grasp={b / 'pw.pt'}"]),
-                                ("epg_grasp_wang_push", ("goal",), ["--baseline", wang, "--graspnet",
-                                                                    str(tmp_path / "g.pt"), "--criticnet",
-                                                                    str(tmp_path / "cf.pt")]),
-                                ("epg_non_equi", ("goal",), ["--graspnet", str(t / "g.pt"), "--criticnet",
-                                                             str(t / "cf.pt"), "--pushnet", str(t / "p.pt")])):
+    xu, wang = ["--net", f"xu2021={b / 'xu2021.pt'}"], ["--net", f"wang2022={b / 'wang2022.pt'}"]
+    epg = ["--net", f"graspnet={tmp_path / 'g.pt'}", "--net", f"criticnet={tmp_path / 'cf.pt'}"]
+    twins = ["--net", f"graspnet={t / 'g.pt'}", "--net", f"criticnet={t / 'cf.pt'}", "--net", f"pushnet={t / 'p.pt'}"]
+    for method, tasks, args in (("xu2021", ("goal", "clearing", "constrained"), xu),
+                                ("wang2022", ("goal", "clearing", "constrained"), wang),
+                                ("wang_grasp_epg_push", ("goal",), [*wang, "--net", f"pushnet={b / 'pw.pt'}"]),
+                                ("epg_grasp_wang_push", ("goal",), [*wang, *epg]),
+                                ("epg_non_equi", ("goal",), twins)):
         for task in tasks:
             run("pipeline.evaluate", "--task", task, "--method", method, *args, "--out",
                 str(reports / "evaluate" / method / task))

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pipeline.compose import compose
+from epg.tools.compose import compose
 from pipeline.params import load_params, model_settings, section
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -19,26 +19,25 @@ DVC = [sys.executable, "-m", "dvc"]
 
 def test_committed_params_yaml_is_the_default_composition():
     committed = yaml.safe_load((ROOT / "params.yaml").read_text())
-    assert committed == yaml.safe_load(compose([])), "params.yaml is stale: run `python -m pipeline.compose`"
+    assert committed == yaml.safe_load(compose([])), "params.yaml is stale: run `python -m epg.tools.compose`"
 
 
 @pytest.mark.parametrize("profile", ["default", "smoke", "paper"])
 def test_every_profile_builds_every_section(tmp_path, profile):
-    from epg.data.collect import CollectSettings
-    from epg.evaluation.settings import EvalSettings
-    from epg.sim.config import SimSettings
-    from epg.train.settings import TrainSettings
+    """(c) each profile's composition passes every section's validation (and lists no unknown key)."""
+    from epg.tools.settings_yaml import SECTIONS
 
     f = tmp_path / "params.yaml"
     f.write_text(compose([f"profile={profile}"]))
     p = load_params(f)
     assert p["profile"] == profile
-    sim = section(p, "sim", SimSettings)
+    assert set(p) - {"_path", "profile"} == set(SECTIONS)
+    built = {name: section(p, name) for name in SECTIONS}
+    assert {name: type(s) for name, s in built.items()} == SECTIONS
+    sim = built["sim"]
     model = model_settings(p, sim.image_size)
-    section(p, "collect", CollectSettings)
-    section(p, "evaluate", EvalSettings)
     for name in ("train_grasp", "train_critic"):
-        t = section(p, name, TrainSettings)
+        t = built[name]
         assert t.crop_px % model.spatial_divisor == 0 and sim.image_size % model.spatial_divisor == 0
 
 
@@ -53,7 +52,7 @@ def test_model_image_size_is_not_a_second_setting(tmp_path):
     with pytest.raises(ValueError, match="model.image_size is not a setting: the nets take sim.image_size"):
         model_settings(load_params(f), 64)
     f.write_text(yaml.safe_dump({"profile": "smoke", "profiles": {"smoke": {}}}))
-    with pytest.raises(ValueError, match="pipeline.compose"):
+    with pytest.raises(ValueError, match="epg.tools.compose"):
         load_params(f)
 
 
@@ -165,20 +164,78 @@ def test_a_stage_depends_only_on_the_keys_it_reads(tmp_path, key, reruns):
     assert changed == reruns, (before, after)
 
 
-def test_config_lists_every_setting_so_that_a_plain_dash_s_can_set_it():
+def _plain(value):
+    """YAML's view of a settings value: tuples as lists."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return [_plain(v) for v in value] if isinstance(value, (list, tuple)) else value
+
+
+@pytest.mark.parametrize("name", ["sim", "collect", "model", "train_grasp", "train_critic", "push", "baselines",
+                                  "executor", "evaluate"])
+def test_every_default_params_value_is_its_dataclass_default(name):
+    """(a) one source per setting: the committed default params.yaml holds the dataclass defaults, value by value."""
     import dataclasses
 
-    from epg.data.collect import CollectSettings
-    from epg.evaluation.settings import EvalSettings
-    from epg.models.configuration import ModelSettings
-    from epg.sim.config import SimSettings
-    from epg.train.push_settings import PushSettings
-    from epg.train.settings import TrainSettings
+    from epg.tools.settings_yaml import NOT_PARAMS, SECTIONS
 
-    cfg = yaml.safe_load(compose([]))
-    classes = {"sim": SimSettings, "collect": CollectSettings, "model": ModelSettings, "train_grasp": TrainSettings,
-               "train_critic": TrainSettings, "push": PushSettings, "evaluate": EvalSettings}
-    for name, cls in classes.items():
-        fields = {f.name for f in dataclasses.fields(cls)} - ({"image_size"} if name == "model" else set())
-        assert set(cfg[name]) == fields, name
+    committed = yaml.safe_load((ROOT / "params.yaml").read_text())
+    defaults = _plain(dataclasses.asdict(SECTIONS[name]()))
+    for key in NOT_PARAMS.get(name, {}):
+        defaults.pop(key)
+    differences = {k: (committed[name].get(k, "<missing>"), defaults.get(k, "<missing>"))
+                   for k in set(committed[name]) | set(defaults) if committed[name].get(k) != defaults.get(k)
+                   or (k in committed[name]) != (k in defaults)}
+    assert not differences, f"{name}: params.yaml value vs {SECTIONS[name].__name__} default: {differences}"
+
+
+def test_params_hold_exactly_the_sections_and_the_profile():
+    from epg.tools.settings_yaml import SECTIONS, default_params
+
+    committed = yaml.safe_load((ROOT / "params.yaml").read_text())
+    assert committed == {**default_params(), "profile": "default"}
+    assert list(committed) == [*SECTIONS, "profile"]
+
+
+def test_the_train_sections_have_their_own_defaults():
+    from epg.train.settings import CriticTrainSettings, GraspTrainSettings, TrainSettings
+
+    g, c = GraspTrainSettings(), CriticTrainSettings()
+    assert isinstance(g, TrainSettings) and isinstance(c, TrainSettings)
+    assert (c.crop_px, c.batch_size, c.closed_loop_scenes) == (48, 16, 0) and (g.crop_px, g.batch_size) == (64, 8)
+
+
+def test_committed_config_yaml_is_generated_from_the_dataclasses():
+    """(b) pipeline/conf/config.yaml is exactly what the dataclasses generate (defaults and comments)."""
+    from epg.tools.settings_yaml import config_yaml
+
+    committed = (ROOT / "pipeline" / "conf" / "config.yaml").read_text()
+    assert committed == config_yaml(), "pipeline/conf/config.yaml is stale: run `epg-pipeline-yaml`"
+
+
+def test_config_yaml_carries_the_field_comments():
+    from epg.tools.settings_yaml import config_yaml
+
+    lines = config_yaml().splitlines()
+    assert "  steps: 900               # bandit steps (paper: 2000); about 1 step/s on 2 cores" in lines
+    assert any(line.startswith("push:") and "# step 2 (train_push)" in line for line in lines)
+    assert "  timestep_s: 0.004166666666666667  # 1/240 s" in lines
+    assert "  critic_lr: 1.0e-05       # CriticNet fine-tuning" in lines  # a float YAML 1.1 reads back as one
+    assert max(len(line) for line in lines) <= 120
+
+
+@pytest.mark.parametrize("profile", ["default", "smoke", "paper"])
+def test_a_profile_lists_only_what_differs_from_the_defaults(profile):
+    """(d) no profile repeats a default: a default changes in one place, its dataclass."""
+    from epg.tools.settings_yaml import default_params
+
+    listed = yaml.safe_load((ROOT / "pipeline" / "conf" / "profile" / f"{profile}.yaml").read_text())
+    assert listed.pop("profile") == profile
+    defaults = default_params()
+    same = [f"{name}.{key}" for name, keys in listed.items() for key, value in keys.items()
+            if _plain(value) == defaults[name][key]]
+    assert not same, f"profile/{profile}.yaml repeats defaults: {same}"
+
+
+def test_a_plain_dash_s_can_set_a_code_default():
     assert yaml.safe_load(compose(["train_grasp.threads=8"]))["train_grasp"]["threads"] == 8

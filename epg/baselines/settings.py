@@ -10,10 +10,11 @@ METHODS = ("xu2021", "wang2022")
 
 
 @dataclass
-class BaselineSettings:
-    steps: int = 1500
+class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator (epg/baselines; sources: docstrings)
+    steps: int = 1500  # simulated actions per baseline, its three stages together
     """Simulated actions (grasps and pushes) of training, all stages together: the budget each baseline gets."""
-    grasp_fraction: float = 0.4
+    grasp_fraction: float = 0.4  # grasp-only stage (Xu III-A), then the push stage (III-B), the rest alternates
+    # (III-C)
     """Share of ``steps`` in the grasp-only stage (Xu Sec. III-A: goal-conditioned grasping with relabelling)."""
     push_fraction: float = 0.3
     """Share in the push stage with the grasp net frozen as discriminator (Xu Sec. III-B); the rest alternates
@@ -21,24 +22,25 @@ class BaselineSettings:
     alternate_every: int = 25
     """Actions between switching the learning net in the alternating stage (Xu switches by hand, 500 push and
     1000 grasp episodes)."""
-    gamma: float = 0.5
+    gamma: float = 0.5  # Xu: VPG's discount
     """Discount of the Q targets (Xu, as VPG)."""
-    lr: float = 1.0e-4
+    lr: float = 1.0e-4  # Xu: Adam 1e-4, weight decay 2e-5
     """Adam, both nets (Xu: lr 1e-4, weight decay 2e-5, betas 0.9/0.99)."""
     weight_decay: float = 2.0e-5
-    epsilon_start: float = 0.5
+    epsilon_start: float = 0.5  # Xu: 0.5 annealed to 0.1
     """Epsilon-greedy exploration, annealed linearly to ``epsilon_end`` over the training steps (Xu: 0.5 to 0.1)."""
     epsilon_end: float = 0.1
-    grasp_q_threshold: float = 0.8
+    grasp_q_threshold: float = 0.8  # grasp when the goal's best grasp Q reaches it (Xu: 1.8 of a maximum of 2;
+    # EPG: push.tau)
     """Grasp when the best goal grasp Q reaches this, else push. Xu's paper grasps at Q > 1.8 with a grasp reward
     of 1 and discount 0.5 (a maximum of 2: 90 %), its test code at 1.5 (75 %); our grasp is terminal, so Q
     estimates the chance of lifting the goal, and 0.8 is EPG's own threshold (``push.tau``) on its score."""
-    push_gain_margin: float = 0.1
+    push_gain_margin: float = 0.1  # push reward +0.5 when the goal's grasp Q rises by more (Xu Eq. 5)
     """A push earns +0.5 when the goal's best grasp Q rises by more than this and the scene changed, -0.5 when
     nothing moved, 0 otherwise (Xu Eq. 5, Wang Eqs. 1-3)."""
     max_pushes: int = 5
     """Pushes per goal before the grasp is forced, in training (Xu: 5)."""
-    stale_actions: int = 10
+    stale_actions: int = 10  # a new scene after 10 actions in a row that changed nothing (VPG)
     """A new scene after this many actions in a row that changed nothing (failed grasps, pushes that moved
     nothing), as VPG restarts a scene (Zeng et al. 2018)."""
     min_objects: int = 5
@@ -46,7 +48,7 @@ class BaselineSettings:
     replay_size: int = 500
     """Past transitions kept; each update adds one drawn with probability proportional to its last |TD error|
     (Xu: prioritised replay of one past sample per step)."""
-    mixed_push_steps: int = 150
+    mixed_push_steps: int = 150  # our bandit's steps against Wang's grasp module (EPG's own: push.steps, 900)
     """Bandit steps of our PushNet against Wang's grasp module (the "Wang (grasp) + ours (push)" row); EPG's own
     PushNet gets ``push.steps``."""
     seed: int = 0

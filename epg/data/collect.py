@@ -32,20 +32,20 @@ class CollectSettings:
     """Random grasps tried on every visible object mask per observation (paper: 600)."""
     center_jitter_m: float = 0.004
     """Std of the Gaussian noise added to a grasp centre drawn on the mask."""
-    min_mask_px: int = 10
-    """Masks smaller than this (hidden objects) get no grasps."""
     observations_per_scene: int = 2
     """1 = one observation per scene; more: after each, a successful grasp is executed, its object taken out and
     the scene observed again (the paper's O_t per step)."""
     split: str = "train"
     """Object split the scenes are made of (the test split never appears in training data)."""
-    workers: int = 0
+    workers: int = 0  # 0 = all cores; the store does not depend on it
     """Worker processes; 0 = all cores. The result does not depend on it."""
     commit_every: int = 4
     """Scenes per append+commit: a killed run loses at most this many scenes' work."""
     rgb: bool = False
     """Store RGB images too (the networks use only depth and masks)."""
     seed: int = 0
+    min_mask_px: int = 10
+    """Masks smaller than this (hidden objects) get no grasps."""
 
     def validate(self) -> CollectSettings:
         if self.n_scenes < 1:

@@ -11,17 +11,19 @@ MASK_SOURCES = ("sim", "depth")
 
 
 @dataclass(frozen=True)
-class EvalSettings:
+class EvalSettings:  # the paper's simulated tasks (Tables I-III) with the trained policy; push.tau, push.max
+    # and push.reach_m come from the push section
     object_counts: tuple[int, ...] = (10, 15, 20, 25)
     """Object counts of the clutter tasks (Tables I and II)."""
-    seeds: int = 4
+    seeds: int = 2  # paper: 4
     """Evaluation seeds per object count (paper: 4)."""
-    targets_per_seed: int = 300
+    targets_per_seed: int = 50  # rounds per seed = round(50 / objects), at least 1 (paper: 300)
     """Rounds per seed are round(targets_per_seed / objects), at least 1 (paper: 300, e.g. 30 rounds of 10)."""
-    masks: tuple[str, ...] = ("sim", "depth")
+    masks: tuple[str, ...] = ("sim", "depth")  # the goal task's mask sources: exact (main row), and the depth-only
+    # segmenter row
     """Mask sources of the goal-conditioned task: the first is the main row (and the one Tables II, III use); the
     others add rows ("sim": the simulator's exact masks; "depth": the depth-only segmenter)."""
-    objects: str = "test"
+    objects: str = "test"  # test, train, or a folder of your own meshes (.obj/.stl) or URDFs
     """Objects of every task's clutter: "test" (the library's held-out objects), "train", or a folder of the
     user's meshes (.obj/.stl) or URDFs, scaled by the library's rule (epg/sim/objects.py)."""
     clearing_max_failures: int = 5
@@ -33,7 +35,7 @@ class EvalSettings:
     """Iterations per constrained case (paper: 10), each a layout seed (rotation, sizes, gaps)."""
     pictures: int = 4
     """Episode pictures written per task and configuration."""
-    workers: int = 0
+    workers: int = 0  # 0 = all cores; the results do not depend on it
     """Worker processes; 0 = all cores. The results do not depend on it."""
     seed: int = 0
     """Offsets every evaluation scene seed (0: the published protocol's scenes)."""

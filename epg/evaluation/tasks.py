@@ -45,6 +45,7 @@ EVAL_SEED = 424242  # evaluation scenes never use training seeds (collection: 0-
 MIN_MASK_M2 = 1e-4  # masks under 1 cm^2 (objects almost hidden) are not targets: 10 px at 128 px, as in collection
 STILL_M = 0.002  # a push after which no height-map pixel changed by this much changed nothing
 TASKS = ("goal", "clearing", "constrained")
+BASELINE_LOADER = "epg.baselines.nets:BaselineNets.load"  # by name: EPG's evaluation never imports baseline code
 
 
 @dataclass(frozen=True)
@@ -56,7 +57,7 @@ class Config:
     max_pushes: int
     tau: float  # the grasp threshold of the row's decision rule (EPG: push.tau; the baselines' Q threshold)
     reach_m: float = 0.12
-    method: str = "epg"  # which nets and rule: a key of epg.baselines.rows.ROWS
+    method: str = "epg"  # which nets and rule: a row of the methods registry (epg.methods)
 
 
 @dataclass(frozen=True)
@@ -77,7 +78,8 @@ class Models:
     criticnet: str | None
     pushnet: str | None
     critic_crop_px: int
-    baselines: tuple[tuple[str, str], ...] = ()  # (name, checkpoint path): epg.baselines.rows.BASELINE_NETS
+    # the row's other nets: (role, checkpoint path) or (role, path, "module:loader"); loader default: a baseline's
+    baselines: tuple[tuple[str, ...], ...] = ()
 
     def absolute(self) -> Models:
         """The same paths made absolute: a Ray worker does not run in the stage's directory."""
@@ -85,7 +87,7 @@ class Models:
             return p if p is None or "://" in p else os.path.abspath(p)
 
         return replace(self, graspnet=ab(self.graspnet), criticnet=ab(self.criticnet), pushnet=ab(self.pushnet),
-                       baselines=tuple((n, ab(p)) for n, p in self.baselines))
+                       baselines=tuple((n, ab(p), *rest) for n, p, *rest in self.baselines))
 
 
 @dataclass
@@ -108,20 +110,12 @@ def mask_source(name: str):
 
 
 def policy_for(ctx: Context, config: Config) -> PushGraspPolicy:
-    if config not in ctx.policies and config.method != "epg":
-        from epg.baselines.rows import build_policy
-
-        ctx.policies[config] = build_policy(config, ctx.models, ctx.sim.space, ctx.sim.s.push_distance_m)
+    """The policy of a configuration, built once per worker by its row's builder (``epg.methods``)."""
     if config not in ctx.policies:
-        from epg.policy.grasp_module import EPGGraspModule
+        from epg.methods import find, resolve
 
-        m, space = ctx.models, ctx.sim.space
-        grasp = EPGGraspModule(m["graspnet"], m["criticnet"], space, m["critic_crop_px"])
-        pushnet = m["pushnet"] if config.max_pushes > 0 else None
-        if config.max_pushes > 0 and pushnet is None:
-            raise ValueError(f"configuration {config.name!r} pushes but no PushNet checkpoint was given")
-        ctx.policies[config] = PushGraspPolicy(grasp, pushnet, space, ctx.sim.s.push_distance_m, config.tau,
-                                               config.max_pushes, config.reach_m)
+        build = resolve(find(config.method).policy)
+        ctx.policies[config] = build(config, ctx.models, ctx.sim.space, ctx.sim.s.push_distance_m)
     return ctx.policies[config]
 
 
@@ -280,18 +274,17 @@ _CTX: dict = {}
 def _init_worker(sim_settings, models: Models, eval_settings: EvalSettings) -> None:
     import torch
 
-    from epg.models.checkpoint import export_for_inference, load_checkpoint
+    from epg.methods import resolve
+    from epg.models.checkpoint import load_for_inference
     from epg.sim.env import PushGraspSim
 
     torch.set_num_threads(1)  # one thread per worker, also in-process: results must not depend on the workers
     nets = {"critic_crop_px": models.critic_crop_px}
     for name in ("graspnet", "criticnet", "pushnet"):
         path = getattr(models, name)
-        nets[name] = export_for_inference(load_checkpoint(path)[0]) if path else None
-    if models.baselines:
-        from epg.baselines.rows import load_baseline_nets
-
-        nets.update(load_baseline_nets(models.baselines))
+        nets[name] = load_for_inference(path) if path else None
+    for role, path, *loader in models.baselines:
+        nets[role] = resolve(loader[0] if loader else BASELINE_LOADER)(path)
     _CTX["ctx"] = Context(PushGraspSim(sim_settings), nets, eval_settings)
 
 

@@ -83,3 +83,8 @@ def export_for_inference(model: nn.Module) -> nn.Module:
     _replace_escnn_modules(exported)
     exported.exported = True
     return exported.requires_grad_(False).eval()
+
+
+def load_for_inference(path: str | Path) -> nn.Module:
+    """The net of a checkpoint, exported for inference (the methods registry's loader of EPG's nets)."""
+    return export_for_inference(load_checkpoint(path)[0])

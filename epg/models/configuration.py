@@ -14,8 +14,8 @@ HEIGHT_SCALE_PER_M = 20.0
 
 
 @dataclass(frozen=True)
-class ModelSettings:
-    equivariant: bool = True
+class ModelSettings:  # the nets' image size is sim.image_size, not a key of this section
+    equivariant: bool = True  # false: the non-equivariant twins, trained with rotation augmentation (ablation)
     """Build the C_N-equivariant escnn networks (True) or their plain-torch twins of similar parameter count."""
 
     group_order: int = 6

@@ -10,14 +10,19 @@ from epg.gripper_geometry import GripperGeometry
 
 @dataclass(frozen=True)
 class SimSettings:
-    image_size: int = 128
+    image_size: int = 128  # 3.125 mm per pixel over the 0.4 m workspace
     """Height map side in pixels (the paper's workspace at 3.125 mm/pixel for 128)."""
     workspace_m: float = 0.4
     """Side of the square workspace on the table, metres (paper: 40 cm)."""
-    render_rgb: bool = True
-    """Also render an RGB image with every observation (GraspNet/CriticNet/PushNet only use depth and masks)."""
     push_distance_m: float = 0.10
     """Length of a push (paper: 10 cm)."""
+    solver_iterations: int = 20
+    """PyBullet's default is 50; 20 halves the time of a grasp trial with no visible change in outcomes."""
+    primitive_fraction: float = 0.35
+    """Share of primitive shapes (boxes, cylinders, triangular prisms) among a scene's objects; the rest are
+    pybullet_data's random_urdfs, scaled to fit the gripper."""
+    render_rgb: bool = True
+    """Also render an RGB image with every observation (GraspNet/CriticNet/PushNet only use depth and masks)."""
     push_height_m: float = 0.012
     """Height of the fingertips above the table during a push."""
     push_speed_m_s: float = 0.25
@@ -29,9 +34,7 @@ class SimSettings:
     """How high the gripper lifts after closing; an object is lifted if it rose by at least half of this and is
     still touched by both fingers."""
     grip_force_n: float = 40.0
-    timestep_s: float = 1.0 / 240.0
-    solver_iterations: int = 20
-    """PyBullet's default is 50; 20 halves the time of a grasp trial with no visible change in outcomes."""
+    timestep_s: float = 1.0 / 240.0  # 1/240 s
     object_friction: float = 0.8
     finger_friction: float = 1.2
     rolling_friction: float = 0.0005
@@ -41,9 +44,6 @@ class SimSettings:
     rest_tol_m: float = 0.0005
     """A quarter of the 2 mm the tests allow over a further second with every object awake: a slow creep or the
     start of a topple moves a few tenths of a millimetre in the first second (measured)."""
-    primitive_fraction: float = 0.35
-    """Share of primitive shapes (boxes, cylinders, triangular prisms) among a scene's objects; the rest are
-    pybullet_data's random_urdfs, scaled to fit the gripper."""
     gripper: GripperGeometry = field(default_factory=GripperGeometry)
 
     def validate(self) -> SimSettings:

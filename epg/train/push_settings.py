@@ -6,20 +6,20 @@ from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
-class PushSettings:
-    max: int = 5
+class PushSettings:  # step 2 (train_push) and the decision rule (evaluation)
+    max: int = 5  # pushes allowed per target before the grasp is forced (paper: 5); 0 = never push
     """Pushes allowed per target before the grasp is forced (paper: 5); 0 = never push."""
-    tau: float = 0.8
+    tau: float = 0.8  # CriticNet score at which the policy grasps instead of pushing
     """CriticNet score at or above which the policy grasps instead of pushing (the decision rule, evaluation)."""
-    steps: int = 600
+    steps: int = 900  # bandit steps (paper: 2000); about 1 step/s on 2 cores
     """Bandit steps, one push and one PushNet update each (paper: 2000)."""
     epsilon_start: float = 0.5
     epsilon_end: float = 0.05
-    epsilon_decay_steps: int = 400
+    epsilon_decay_steps: int = 600
     """Exploration: epsilon falls linearly from start to end over this many steps, then stays."""
-    lr: float = 1e-4
+    lr: float = 1e-4  # PushNet
     """PushNet's Adam learning rate."""
-    critic_lr: float = 1e-5
+    critic_lr: float = 1e-5  # CriticNet fine-tuning
     """CriticNet's fine-tuning learning rate (MSE on the imagined grasps and their outcomes)."""
     huber_delta: float = 1.0
     """delta of eq. 3's Huber loss."""
@@ -32,23 +32,23 @@ class PushSettings:
     max_objects: int = 15
     """Training scenes (training objects): object count drawn in [min, max]. Fewer than 5 rarely makes a grasp
     fail; the paper's step-1 scenes hold 2-15."""
-    masks: str = "sim"
+    masks: str = "sim"  # sim (exact) or depth (depth-only segmenter)
     """Mask source: "sim" (the simulator's exact masks) or "depth" (DepthEdgeMasks, no learned weights)."""
     reach_m: float = 0.12
     """Candidate pushes start within this distance of the target's centre."""
-    eval_targets: int = 40
+    eval_targets: int = 40  # held-out targets of the push-gain check (PushNet vs random vs no push)
     """Held-out targets (test objects, first imagined grasp fails) of the push-gain check at the end."""
     eval_objects: tuple[int, ...] = (10, 15)
     """Object counts of the check's scenes (used in turn)."""
-    workers: int = 0
+    workers: int = 0  # the check's scenes run as tasks on the executor; 0 = all cores; results do not depend on it
     """Workers of the push-gain check (its scenes are tasks on the executor); 0 = all cores. The bandit itself is
     one sequential loop. The results do not depend on it."""
-    twin_rotations: int = 6
+    accelerator: str = "auto"
+    twin_rotations: int = 6  # the non-equivariant twin learns from each push's 6 rotations (60 degrees apart)
     """Rotated copies of each sample in a non-equivariant twin's update (6: the C6 orbit, 60 degrees apart; 1: one
     random rotation). The equivariant PushNet ignores it."""
     seed: int = 0
     threads: int = 2
-    accelerator: str = "auto"
 
     def validate(self) -> PushSettings:
         from epg.devices import ACCELERATORS

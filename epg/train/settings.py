@@ -1,4 +1,5 @@
-"""Settings of the step-1 training stages (params.yaml sections train_grasp and train_critic)."""
+"""Settings of the step-1 training stages: params.yaml sections ``train_grasp`` (GraspTrainSettings) and
+``train_critic`` (CriticTrainSettings), two classes on one base so that each section has its own defaults."""
 
 from __future__ import annotations
 
@@ -9,42 +10,45 @@ STRATEGIES = ("auto", "ddp")
 
 @dataclass(frozen=True)
 class TrainSettings:
-    epochs: int = 6
+    """What both trainings read; its defaults are GraspNet's (GraspTrainSettings), CriticTrainSettings changes a
+    few. Code that takes either section's settings type-hints this class."""
+
+    epochs: int = 7  # validation AUC levels off at ~840 steps (0.938) and validation BCE rises after it
     """Passes of ``steps_per_epoch`` batches (paper: 30 epochs GraspNet, 15 CriticNet over the full 3.6M labels)."""
-    steps_per_epoch: int = 100
+    steps_per_epoch: int = 120  # every epoch draws 960 fresh crops (no repeats until all ~64k grasps are used)
     """Batches per epoch; 0 = one pass over the training set."""
     batch_size: int = 8
     lr: float = 1e-3
-    weight_decay: float = 1e-5
     crop_px: int = 64
     """Training crops of this side around labelled grasps (the nets are fully convolutional: inference runs on
     whole images); 0 = whole images."""
-    max_labels_per_crop: int = 256
-    """GraspNet: at most this many labelled (pixel, orientation) entries per crop enter the BCE."""
-    val_fraction: float = 0.1
-    """Share of the store's scenes held out for validation (split by scene, never by grasp)."""
-    augment: bool | None = None
-    """Random rotations (multiples of the channel step) of inputs and labels; None = only for the
-    non-equivariant twins (the paper's "non-equi + data aug" ablation)."""
     closed_loop_counts: tuple[int, ...] = (5, 10, 15)
     """Object counts of the held-out test-object scenes used for closed-loop top-1 grasp success (GraspNet)."""
     closed_loop_scenes: int = 4
     """Scenes per object count for that check; every object of a scene is a target once. 0 = skip."""
-    seed: int = 0
-    num_workers: int = 0
-    """DataLoader worker processes (each opens the store itself); the nets dominate the cost on CPU."""
-    threads: int = 2
-    """torch CPU threads."""
-    accelerator: str = "auto"
+    accelerator: str = "auto"  # auto: a GPU where there is one, else the CPU; or cpu, gpu
     """Where to train: "auto" (a CUDA GPU where there is one, else the CPU), "cpu" or "gpu"."""
-    strategy: str = "auto"
+    strategy: str = "auto"  # auto: one device; ddp: one per device (README: "Running the paper profile on a cluster")
     """Lightning's strategy: "auto" (one device) or "ddp" (one process per device, gradients averaged; on CPU
     processes too). Each rank trains on its own share of every epoch (epg/train/sampling.py)."""
-    devices: int = 1
+    devices: int = 1  # per node: GPUs, or CPU processes
     """Devices (GPUs, or CPU processes) per node."""
     num_nodes: int = 1
     """Machines; each is started with the same command and Lightning's or the cluster's rank variables
     (MASTER_ADDR, MASTER_PORT, NODE_RANK; SLURM and torchrun set them)."""
+    seed: int = 0
+    weight_decay: float = 1e-5
+    max_labels_per_crop: int = 256
+    """GraspNet: at most this many labelled (pixel, orientation) entries per crop enter the BCE."""
+    val_fraction: float = 0.1
+    """Share of the store's scenes held out for validation (split by scene, never by grasp)."""
+    augment: bool | None = None  # null: rotation augmentation for the twins only
+    """Random rotations (multiples of the channel step) of inputs and labels; None = only for the
+    non-equivariant twins (the paper's "non-equi + data aug" ablation)."""
+    num_workers: int = 0
+    """DataLoader worker processes (each opens the store itself); the nets dominate the cost on CPU."""
+    threads: int = 2
+    """torch CPU threads."""
 
     def validate(self) -> TrainSettings:
         for name in ("epochs", "batch_size", "max_labels_per_crop", "threads"):
@@ -67,3 +71,21 @@ class TrainSettings:
         if self.lr <= 0:
             raise ValueError(f"lr must be positive (got {self.lr})")
         return self
+
+
+@dataclass(frozen=True)
+class GraspTrainSettings(TrainSettings):
+    """params.yaml ``train_grasp``: GraspNet's training (BCE, eq. 1), with the defaults of TrainSettings."""
+
+
+@dataclass(frozen=True)
+class CriticTrainSettings(TrainSettings):
+    """params.yaml ``train_critic``: CriticNet's training (MSE, eq. 2)."""
+
+    epochs: int = 12  # validation AUC still creeps up at 2,400 steps (0.946); each epoch takes ~17 s
+    steps_per_epoch: int = 200  # 3,200 fresh grasps per epoch
+    batch_size: int = 16
+    crop_px: int = 48
+    """Side of the crop around each grasp that CriticNet scores, in training and wherever it scores grasps (the
+    push stages and evaluation read it from this section); 0 = whole images."""
+    closed_loop_scenes: int = 0  # CriticNet has no closed-loop check

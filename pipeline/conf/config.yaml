@@ -1,8 +1,10 @@
 # Every setting of the pipeline, before a size is chosen. This folder is a Hydra config (dvc config hydra.*):
 # `dvc exp run -S profile=smoke` composes it with profile/smoke.yaml into params.yaml, then applies any other
 # -S overrides on top, so an explicit `-S key=value` always wins over the profile. Plain `dvc repro` reads
-# params.yaml as it stands: the default composition, committed (`python -m pipeline.compose` rewrites it; a test
-# checks that the two agree). Edit settings here, not in params.yaml.
+# params.yaml as it stands: the default composition, committed (`python -m epg.tools.compose` rewrites it; a test
+# checks that the two agree).
+# GENERATED from the settings dataclasses (epg/tools/settings_yaml.py, config_yaml()): their defaults and
+# comments. Change a default in its dataclass, a size's values in profile/; a test checks that this file is current.
 defaults:
   - _self_
   - profile: default       # default (plain `dvc repro`), smoke, paper: the files in profile/
@@ -10,10 +12,9 @@ defaults:
 sim:
   image_size: 128          # 3.125 mm per pixel over the 0.4 m workspace
   workspace_m: 0.4
-  push_distance_m: 0.10
+  push_distance_m: 0.1
   solver_iterations: 20
   primitive_fraction: 0.35
-  # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
   render_rgb: true
   push_height_m: 0.012
   push_speed_m_s: 0.25
@@ -46,13 +47,10 @@ collect:
   commit_every: 4
   rgb: false
   seed: 0
-  # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
   min_mask_px: 10
 
-model:
+model:                     # the nets' image size is sim.image_size, not a key of this section
   equivariant: true        # false: the non-equivariant twins, trained with rotation augmentation (ablation)
-                           # (the nets' image size is sim.image_size)
-  # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
   group_order: 6
   n_grasp_orientations: 18
   n_push_orientations: 18
@@ -74,12 +72,11 @@ train_grasp:
   crop_px: 64
   closed_loop_counts: [5, 10, 15]
   closed_loop_scenes: 4
-  accelerator: auto       # auto: a GPU where there is one, else the CPU; or cpu, gpu
-  strategy: auto           # auto: one device; ddp: one process per device (README: "Running the paper profile on a cluster")
+  accelerator: auto        # auto: a GPU where there is one, else the CPU; or cpu, gpu
+  strategy: auto           # auto: one device; ddp: one per device (README: "Running the paper profile on a cluster")
   devices: 1               # per node: GPUs, or CPU processes
   num_nodes: 1
   seed: 0
-  # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
   weight_decay: 1.0e-05
   max_labels_per_crop: 256
   val_fraction: 0.1
@@ -93,18 +90,17 @@ train_critic:
   batch_size: 16
   lr: 0.001
   crop_px: 48
-  closed_loop_scenes: 0
-  accelerator: auto
-  strategy: auto
-  devices: 1
+  closed_loop_counts: [5, 10, 15]
+  closed_loop_scenes: 0    # CriticNet has no closed-loop check
+  accelerator: auto        # auto: a GPU where there is one, else the CPU; or cpu, gpu
+  strategy: auto           # auto: one device; ddp: one per device (README: "Running the paper profile on a cluster")
+  devices: 1               # per node: GPUs, or CPU processes
   num_nodes: 1
   seed: 0
-  # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
   weight_decay: 1.0e-05
   max_labels_per_crop: 256
   val_fraction: 0.1
-  augment: null
-  closed_loop_counts: [5, 10, 15]
+  augment: null            # null: rotation augmentation for the twins only
   num_workers: 0
   threads: 2
 
@@ -116,7 +112,7 @@ push:                      # step 2 (train_push) and the decision rule (evaluati
   epsilon_end: 0.05
   epsilon_decay_steps: 600
   lr: 0.0001               # PushNet
-  critic_lr: 0.00001       # CriticNet fine-tuning
+  critic_lr: 1.0e-05       # CriticNet fine-tuning
   huber_delta: 1.0
   batch_size: 2
   replay_size: 500
@@ -131,17 +127,16 @@ push:                      # step 2 (train_push) and the decision rule (evaluati
   accelerator: auto
   twin_rotations: 6        # the non-equivariant twin learns from each push's 6 rotations (60 degrees apart)
   seed: 0
-  # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
   threads: 2
 
-baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulator (epg/baselines; sources in the docstrings)
+baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulator (epg/baselines; sources: docstrings)
   steps: 1500              # simulated actions per baseline, its three stages together
   grasp_fraction: 0.4      # grasp-only stage (Xu III-A), then the push stage (III-B), the rest alternates (III-C)
   push_fraction: 0.3
   alternate_every: 25
   gamma: 0.5               # Xu: VPG's discount
   lr: 0.0001               # Xu: Adam 1e-4, weight decay 2e-5
-  weight_decay: 0.00002
+  weight_decay: 2.0e-05
   epsilon_start: 0.5       # Xu: 0.5 annealed to 0.1
   epsilon_end: 0.1
   grasp_q_threshold: 0.8   # grasp when the goal's best grasp Q reaches it (Xu: 1.8 of a maximum of 2; EPG: push.tau)
@@ -153,16 +148,15 @@ baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulato
   replay_size: 500
   mixed_push_steps: 150    # our bandit's steps against Wang's grasp module (EPG's own: push.steps, 900)
   seed: 0
-  # code defaults, listed so that `-S` can set them (see the dataclass docstrings):
   threads: 2
 
-executor:                  # where collect and evaluation run their tasks (epg/execution.py); results do not depend on it
-  kind: pool               # pool: local worker processes; ray: Ray tasks (README: "Running the paper profile on a cluster")
-  address: null            # Ray cluster, e.g. auto or ray://head:10001; null: $RAY_ADDRESS, else a local Ray of `workers` CPUs
+executor:                  # where collect and evaluation run tasks (epg/execution.py); results do not depend on it
+  kind: pool               # pool: local processes; ray: Ray tasks (README: "Running the paper profile on a cluster")
+  address: null            # e.g. auto or ray://head:10001; null: $RAY_ADDRESS, else a local Ray of `workers` CPUs
   max_retries: 3           # Ray: reruns of a task lost with its worker or node
 
-evaluate:                  # the paper's simulated tasks (Tables I-III) with the trained policy; push.tau, push.max
-                           # and push.reach_m come from the push section
+evaluate:                  # the paper's simulated tasks (Tables I-III) with the trained policy; push.tau, push.max and
+                           # push.reach_m come from the push section
   object_counts: [10, 15, 20, 25]
   seeds: 2                 # paper: 4
   targets_per_seed: 50     # rounds per seed = round(50 / objects), at least 1 (paper: 300)

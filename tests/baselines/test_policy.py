@@ -8,8 +8,8 @@ from epg.action_space import ActionSpace
 from epg.baselines.nets import BaselineNets
 from epg.baselines.network import QNetSettings
 from epg.baselines.policy import QGraspModule, QPushGraspPolicy
-from epg.baselines.rows import ROWS, build_policy, load_baseline_nets
 from epg.evaluation.tasks import Config
+from epg.methods import all_rows, find, resolve
 
 SPACE = ActionSpace(image_size=32)
 SMALL = QNetSettings(stem_width=4, growth=4, layers_per_block=(1,), head_width=4)
@@ -65,16 +65,20 @@ def test_clearing_picks_the_mask_with_the_best_grasp():
 def test_every_row_builds_from_its_nets_and_names_a_missing_one(tmp_path):
     xu = _nets().save(tmp_path / "xu.pt")
     wang = _nets(goal_input=False).save(tmp_path / "wang.pt")
-    nets = load_baseline_nets((("xu2021", str(xu)), ("wang2022", str(wang))))
-    nets.update(graspnet=None, criticnet=None, critic_crop_px=16)
+    nets = {"xu2021": BaselineNets.load(str(xu)), "wang2022": BaselineNets.load(str(wang)), "graspnet": None,
+            "criticnet": None, "critic_crop_px": 16}
     height, labels = _scene()
+
+    def build(method):
+        return resolve(find(method).policy)(Config(method, "sim", 5, 0.6, 0.12, method), nets, SPACE, 0.1)
+
     for method in ("xu2021", "wang2022"):
-        policy = build_policy(Config(method, "sim", 5, 0.6, 0.12, method), nets, SPACE, 0.1)
-        assert policy.decide(height, labels, 1).kind in ("grasp", "push")
-    with pytest.raises(ValueError, match="pushnet_wang_grasp"):
-        build_policy(Config("m", "sim", 5, 0.6, 0.12, "wang_grasp_epg_push"), nets, SPACE, 0.1)
+        assert build(method).decide(height, labels, 1).kind in ("grasp", "push")
+    with pytest.raises(ValueError, match="'pushnet'"):
+        build("wang_grasp_epg_push")
     with pytest.raises(ValueError, match="graspnet"):
-        build_policy(Config("m", "sim", 5, 0.6, 0.12, "epg_grasp_wang_push"), nets, SPACE, 0.1)
-    with pytest.raises(ValueError, match="unknown baseline checkpoint"):
-        load_baseline_nets((("resnet", str(xu)),))
-    assert set(ROWS) == {"epg", "epg_non_equi", "xu2021", "wang2022", "wang_grasp_epg_push", "epg_grasp_wang_push"}
+        build("epg_grasp_wang_push")
+    with pytest.raises(ValueError, match="unknown method 'resnet'"):
+        find("resnet")
+    assert set(all_rows()) == {"epg", "epg_non_equi", "xu2021", "wang2022", "wang_grasp_epg_push",
+                               "epg_grasp_wang_push"}

@@ -1,7 +1,7 @@
 """Are two runs of the pipeline the same? Snapshot one run's data hashes and metrics, then check another against it.
 
-    python -m pipeline.compare_runs snapshot /tmp/pool.json       # after `dvc exp run -S profile=smoke`
-    python -m pipeline.compare_runs check /tmp/pool.json          # after the same with -S executor.kind=ray
+    python -m epg.tools.compare_runs snapshot /tmp/pool.json       # after `dvc exp run -S profile=smoke`
+    python -m epg.tools.compare_runs check /tmp/pool.json          # after the same with -S executor.kind=ray
 
 What is compared: the DVC hash (dvc.lock) of every output under data/ (the grasp store, the checkpoints), every
 metric of `dvc metrics show`, and the whole content of every evaluation results file and push-gain check
@@ -129,7 +129,7 @@ def main(argv: list[str] | None = None) -> None:
               f"{len(now['results'])} results files -> {args.file}")
         return
     if not args.file.exists():
-        raise SystemExit(f"{args.file}: no snapshot; write one with `python -m pipeline.compare_runs snapshot`")
+        raise SystemExit(f"{args.file}: no snapshot; write one with `python -m epg.tools.compare_runs snapshot`")
     diffs = differences(json.loads(args.file.read_text()), now)
     if args.executor:
         diffs += [f"executor {k}: ran on {v or 'an unrecorded executor'}, expected {args.executor}"

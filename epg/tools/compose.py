@@ -1,8 +1,8 @@
 """Write params.yaml from the Hydra config in pipeline/conf, as `dvc exp run -S ...` does.
 
-    python -m pipeline.compose                      # the default composition (what is committed)
-    python -m pipeline.compose profile=smoke        # then plain `dvc repro` runs the smoke size
-    python -m pipeline.compose profile=paper train_grasp.epochs=3
+    python -m epg.tools.compose                      # the default composition (what is committed)
+    python -m epg.tools.compose profile=smoke        # then plain `dvc repro` runs the smoke size
+    python -m epg.tools.compose profile=paper train_grasp.epochs=3
 
 Overrides use Hydra's grammar, like `-S`; the profile is chosen first and every other override applies after it.
 """
@@ -12,7 +12,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-CONF_DIR = Path(__file__).resolve().parent / "conf"
+CONF_DIR = Path(__file__).resolve().parents[2] / "pipeline" / "conf"  # the Hydra config that DVC composes
 
 
 def compose(overrides: list[str]) -> str:

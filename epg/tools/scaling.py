@@ -1,7 +1,7 @@
 """Scaling figures on this machine and a projection of the paper profile's cost (README: "Running the paper
 profile on a cluster").
 
-    python -m pipeline.scaling                 # about 10 minutes on 2 cores; writes reports/scaling/
+    python -m epg.tools.scaling                 # about 10 minutes on 2 cores; writes reports/scaling/
 
 1. Collection labels/s with the local pool and with Ray at 1 and 2 workers, in one run (default collect settings,
    ``--scenes`` scenes each; the Ray start is timed apart). The four stores must be identical: it is checked.
@@ -37,9 +37,14 @@ import yaml
 
 from epg.data.collect import CollectSettings
 from epg.execution import ExecutorSettings, start_ray
+from epg.settings import from_mapping
 from epg.sim.config import SimSettings
-from pipeline.compose import compose
-from pipeline.params import section
+from epg.tools.compose import compose
+
+
+def section(params: dict, name: str, cls):
+    """A typed section of composed params (errors name the section)."""
+    return from_mapping(cls, params.get(name, {}), f"composed params: {name}")
 
 
 def _collect(path: Path, sim_s: SimSettings, cs: CollectSettings, ex: ExecutorSettings) -> tuple[int, float]:
@@ -249,7 +254,7 @@ def main(argv: list[str] | None = None) -> None:
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        doc = {"command": "python -m pipeline.scaling " + " ".join(argv if argv is not None else sys.argv[1:]),
+        doc = {"command": "python -m epg.tools.scaling " + " ".join(argv if argv is not None else sys.argv[1:]),
                "collection": collection_scaling(default, args.scenes, tmp),
                "paper_scene": paper_scene(paper, args.paper_scenes, tmp),
                "train_step_cpu": train_steps(paper, args.threads),

@@ -1,0 +1,72 @@
+"""The baselines' family: Xu et al. 2021, Wang et al. 2022 (trained in our simulator, ``epg.baselines``) and the
+paper's two mixed rows, with the stages that train them."""
+
+from __future__ import annotations
+
+from epg.methods.epg import EPG_LOADER
+from epg.methods.spec import Keys, Net, Row, Stage
+
+BASELINE_LOADER = "epg.baselines.nets:BaselineNets.load"
+THRESHOLD = dict(threshold="baselines.grasp_q_threshold",
+                 threshold_settings="epg.baselines.settings:BaselineSettings")
+XU, WANG = "data/models/baselines/xu2021.pt", "data/models/baselines/wang2022.pt"
+MIXED_PUSHNET = "data/models/baselines/pushnet_wang_grasp.pt"
+
+ROWS = {
+    "xu2021": Row(
+        "xu2021", "Xu et al. 2021", "Xu et al. 2021", 10, ("goal", "clearing", "constrained"),
+        (Net("xu2021", XU, BASELINE_LOADER),), "epg.baselines.factory:q_policy", **THRESHOLD,
+        no_push_tasks=("goal", "clearing"),
+        paper_table_i={10: (43.5, 49.9), 15: (33.9, 41.7), 20: (25.6, 40.8), 25: (24.6, 42.5)},
+        paper_table_ii={10: ((60.8, 60.6), (40.7, 40.8)), 15: ((57.5, 56.2), (29.3, 27.2)),
+                        20: ((55.2, 51.1), (18.9, 17.9)), 25: ((51.0, 51.4), (13.8, 14.6))},
+        paper_table_iii=(9, 4, 4, 5, 4, 3, 4, 4), trained_by=("train_baseline_xu2021",)),
+    "wang2022": Row(
+        "wang2022", "Wang et al. 2022", "Wang et al. 2022", 20, ("goal", "clearing", "constrained"),
+        (Net("wang2022", WANG, BASELINE_LOADER),), "epg.baselines.factory:q_policy", **THRESHOLD,
+        no_push_tasks=("goal", "clearing"),
+        paper_table_i={10: (54.7, 42.9), 15: (47.9, 28.5), 20: (42.2, 27.9), 25: (39.2, 27.7)},
+        paper_table_ii={10: ((56.0, 54.1), (38.9, 35.2)), 15: ((59.5, 59.3), (31.6, 31.0)),
+                        20: ((59.1, 57.6), (23.7, 22.5)), 25: ((54.6, 60.2), (16.0, 23.8))},
+        paper_table_iii=(6, 7, 6, 5, 3, 4, 4, 5), trained_by=("train_baseline_wang2022",)),
+    "wang_grasp_epg_push": Row(
+        "wang_grasp_epg_push", "Wang (grasp) + EPG (push)", "Wang (Grasp) + Ours (Push)", 30, ("goal",),
+        (Net("wang2022", WANG, BASELINE_LOADER), Net("pushnet", MIXED_PUSHNET, EPG_LOADER)),
+        "epg.baselines.factory:wang_grasp_epg_push_policy", **THRESHOLD, gain_reference="wang2022_no_push",
+        paper_table_i={10: (56.1, 54.5), 15: (50.2, 55.1), 20: (55.2, 33.0), 25: (49.5, 34.7)},
+        trained_by=("train_baseline_wang2022", "train_push_wang_grasp")),
+    "epg_grasp_wang_push": Row(
+        "epg_grasp_wang_push", "Wang (push) + EPG (grasp)", "Wang (Push) + Ours (Grasp)", 40, ("goal",),
+        (Net("wang2022", WANG, BASELINE_LOADER), Net("graspnet", "data/models/graspnet.pt", EPG_LOADER),
+         Net("criticnet", "data/models/criticnet_finetuned.pt", EPG_LOADER)),
+        "epg.baselines.factory:epg_grasp_wang_push_policy", gain_reference="epg_no_push",
+        paper_table_i={10: (90.6, 72.9), 15: (89.0, 77.1), 20: (87.5, 79.4), 25: (82.4, 81.3)},
+        trained_by=("train_baseline_wang2022", "train_grasp", "train_critic", "train_push")),
+}
+
+
+def _baseline(method: str) -> Stage:
+    reports = f"reports/baselines/{method}"
+    return Stage(f"train_baseline_{method}", "pipeline.train_baseline",
+                 ("--method", method, "--out", f"data/models/baselines/{method}.pt", "--reports", reports),
+                 ("sim", "push.reach_m", Keys("baselines", but=("mixed_push_steps",))),
+                 outs=(f"data/models/baselines/{method}.pt",),
+                 reports=(f"{reports}/settings.json", f"{reports}/curve.png"), metrics=(f"{reports}/metrics.json",),
+                 plots=(f"{reports}/curve.csv",),
+                 comment=f"{ROWS[method].label}, trained in our simulator (epg/baselines/train.py)")
+
+
+_MIXED = "reports/baselines/pushnet_wang_grasp"
+STAGES = [
+    _baseline("xu2021"),
+    _baseline("wang2022"),
+    Stage("train_push_wang_grasp", "pipeline.train_push_baseline_grasp",
+          ("--grasp", WANG, "--out", MIXED_PUSHNET, "--reports", _MIXED),
+          ("sim", "model", "baselines.mixed_push_steps",
+           Keys("push", but=("tau", "steps", "critic_lr", "critic_batch_size", "eval_targets", "eval_objects",
+                             "workers", "accelerator"))),
+          data=(WANG,), outs=(MIXED_PUSHNET,),
+          reports=(f"{_MIXED}/settings.json", f"{_MIXED}/curve.png"), metrics=(f"{_MIXED}/metrics.json",),
+          plots=(f"{_MIXED}/curve.csv",),
+          comment="Table I's \"Wang (grasp) + ours (push)\": our bandit against Wang's grasp module"),
+]
