@@ -30,13 +30,13 @@ ROWS = {
                         20: ((59.1, 57.6), (23.7, 22.5)), 25: ((54.6, 60.2), (16.0, 23.8))},
         paper_table_iii=(6, 7, 6, 5, 3, 4, 4, 5), trained_by=("train_baseline_wang2022",)),
     "wang_grasp_epg_push": Row(
-        "wang_grasp_epg_push", "Wang (grasp) + EPG (push)", "Wang (Grasp) + Ours (Push)", 30, ("goal",),
+        "wang_grasp_epg_push", "Wang (grasp) + EPG (push)", "Wang (grasp) + ours (push)", 30, ("goal",),
         (Net("wang2022", WANG, BASELINE_LOADER), Net("pushnet", MIXED_PUSHNET, EPG_LOADER)),
         "epg.baselines.factory:wang_grasp_epg_push_policy", **THRESHOLD, gain_reference="wang2022_no_push",
         paper_table_i={10: (56.1, 54.5), 15: (50.2, 55.1), 20: (55.2, 33.0), 25: (49.5, 34.7)},
         trained_by=("train_baseline_wang2022", "train_push_wang_grasp")),
     "epg_grasp_wang_push": Row(
-        "epg_grasp_wang_push", "Wang (push) + EPG (grasp)", "Wang (Push) + Ours (Grasp)", 40, ("goal",),
+        "epg_grasp_wang_push", "Wang (push) + EPG (grasp)", "Wang (push) + ours (grasp)", 40, ("goal",),
         (Net("wang2022", WANG, BASELINE_LOADER), Net("graspnet", "data/models/graspnet.pt", EPG_LOADER),
          Net("criticnet", "data/models/criticnet_finetuned.pt", EPG_LOADER)),
         "epg.baselines.factory:epg_grasp_wang_push_policy", gain_reference="epg_no_push",

@@ -23,7 +23,7 @@ ROWS = {
         trained_by=("train_grasp_twin", "train_critic_twin", "train_push_twin"),
         config_method="epg"),  # EPG's policy on the twins' checkpoints
     "epg": Row(
-        "epg", "EPG", "Ours", 60, ("goal", "clearing", "constrained"), _epg_nets("data/models"),
+        "epg", "EPG", "Ours (EPG)", 60, ("goal", "clearing", "constrained"), _epg_nets("data/models"),
         "epg.policy.factory:epg_policy", no_push_tasks=("goal", "clearing", "constrained"), mask_variants=True,
         paper_table_i={10: (97.0, 77.6), 15: (95.1, 69.0), 20: (95.0, 65.2), 25: (92.0, 57.2)},
         paper_table_ii={10: ((83.0, 97.5), (69.2, 93.9)), 15: ((83.3, 97.6), (62.0, 91.1)),

@@ -28,15 +28,21 @@ def row_name(config: str, rows: dict) -> str:
     row = row_of(config, rows)
     if row is None:
         return config
-    name = f"ours: {row.config_label(config)}"
-    return f"**{name}**" if config == "epg" else name
+    if config == row.name and row.mask_variants:  # the main row of a method evaluated with several mask sources
+        return f"**ours: {row.label} (exact masks)**" if config == "epg" else f"ours: {row.label} (exact masks)"
+    return f"ours: {row.config_label(config)}"
 
 
 def table_order(configs, rows: dict) -> list[str]:
-    """Configurations in the paper's row order (``Row.order``), each row's variants after it."""
+    """Configurations in the paper's row order (``Row.order``); EPG's variants (rows with mask variants) right
+    after it, the other rows' no-push references after every paper row."""
     def key(c: str):
         row = row_of(c, rows)
-        return (row.order if row else 10**6, c != (row.name if row else c), c)
+        if row is None:
+            return (2, 0, c)
+        variant = c != row.name
+        rank = 0 if not variant else 1 if c == f"{row.name}_no_push" else 2
+        return (int(variant and not row.mask_variants), row.order, rank, c)
 
     return sorted(configs, key=key)
 

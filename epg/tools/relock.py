@@ -1,0 +1,87 @@
+"""Record in dvc.lock a change that leaves every output as it was, when the outputs are not in this workspace.
+
+    epg-relock                 # rewrite dvc.lock: each stage's cmd, code deps and params as now, outputs as recorded
+
+`dvc commit` does this when the outputs are present; a fresh clone has only the small (uncached) reports, not the
+data under data/. This tool keeps each stage's recorded outputs and recomputes what DVC compares before it would
+rerun a stage: its command, the md5 of every file dep, its params' values. A dep that is another stage's output
+takes that stage's recorded hash. Only use it after showing that the change cannot change outputs: run the smoke
+pipeline before and after it and `epg-compare-runs check` the two (README, "Changing the code"). Stages renamed
+since the lock was written are found by ``RENAMED``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import re
+from pathlib import Path
+
+import yaml
+
+from epg.tools.closure import ROOT
+
+RENAMED = ((r"^train_baseline@(\w+)$", r"train_baseline_\1"), (r"^evaluate_rows_(\w+?)@(\w+)$", r"evaluate_\1_\2"))
+
+
+def _old_name(new: str, old_stages: dict) -> str | None:
+    if new in old_stages:
+        return new
+    for old in old_stages:
+        if any(re.sub(p, r, old) == new for p, r in RENAMED if re.match(p, old)):
+            return old
+    return None
+
+
+def _file_entry(path: str) -> dict:
+    data = (ROOT / path).read_bytes()
+    return {"path": path, "hash": "md5", "md5": hashlib.md5(data).hexdigest(), "size": len(data)}
+
+
+def _param(params: dict, key: str):
+    node = params
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            raise KeyError(f"params.yaml has no {key!r}")
+        node = node[part]
+    return node
+
+
+def relock(lock_path: Path = ROOT / "dvc.lock", dvc_yaml: Path = ROOT / "dvc.yaml",
+           params_path: Path = ROOT / "params.yaml") -> dict:
+    old = yaml.safe_load(lock_path.read_text())["stages"]
+    pipeline = yaml.safe_load(dvc_yaml.read_text())["stages"]
+    params = yaml.safe_load(params_path.read_text())
+    outs = {o["path"]: o for s in old.values() for o in s.get("outs", [])}
+    new: dict = {}
+    for name, st in pipeline.items():
+        before = _old_name(name, old)
+        if before is None:
+            raise SystemExit(f"[relock] stage {name!r} has no entry in {lock_path.name}: run it (`dvc repro {name}`)")
+        deps = []
+        for d in st.get("deps", []):
+            if d in outs:
+                deps.append({k: v for k, v in outs[d].items() if k != "persist"})
+            elif (ROOT / d).is_file():
+                deps.append(_file_entry(d))
+            else:
+                raise SystemExit(f"[relock] {name}: dep {d} is neither a file here nor a recorded output")
+        entry = {"cmd": st["cmd"], "deps": sorted(deps, key=lambda d: d["path"])}
+        if st.get("params"):
+            entry["params"] = {"params.yaml": {k: _param(params, k) for k in sorted(st["params"])}}
+        entry["outs"] = old[before].get("outs", [])
+        new[name] = entry
+    return {"schema": "2.0", "stages": new}
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--lock", default=str(ROOT / "dvc.lock"))
+    args = ap.parse_args(argv)
+    lock = relock(Path(args.lock))
+    Path(args.lock).write_text(yaml.safe_dump(lock, sort_keys=False))
+    print(f"[relock] {args.lock}: {len(lock['stages'])} stages, outputs as recorded")
+
+
+if __name__ == "__main__":
+    main()
