@@ -7,12 +7,10 @@ stages:
     cmd: python -m pipeline.collect --out data/grasps.zarr --report reports/collect
     deps:
       - epg/action_space.py
-      - epg/baselines/settings.py
       - epg/data/collect.py
       - epg/data/location.py
       - epg/data/store.py
       - epg/devices.py
-      - epg/evaluation/settings.py
       - epg/execution.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
@@ -38,11 +36,8 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/objects.py
       - epg/tools/closure.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
-      - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/collect.py
       - pipeline/common.py
       - pipeline/params.py
@@ -67,14 +62,10 @@ stages:
     deps:
       - data/grasps.zarr
       - epg/action_space.py
-      - epg/baselines/settings.py
-      - epg/data/collect.py
       - epg/data/location.py
       - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/closed_loop.py
-      - epg/evaluation/settings.py
-      - epg/execution.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
@@ -98,14 +89,12 @@ stages:
       - epg/sim/footprint.py
       - epg/sim/gripper.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/datamodule.py
       - epg/train/datasets.py
       - epg/train/fit.py
       - epg/train/metrics.py
       - epg/train/modules.py
-      - epg/train/push_settings.py
       - epg/train/sampling.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -133,13 +122,9 @@ stages:
     deps:
       - data/grasps.zarr
       - epg/action_space.py
-      - epg/baselines/settings.py
-      - epg/data/collect.py
       - epg/data/location.py
       - epg/data/store.py
       - epg/devices.py
-      - epg/evaluation/settings.py
-      - epg/execution.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
@@ -155,21 +140,13 @@ stages:
       - epg/models/unet.py
       - epg/report/curves.py
       - epg/settings.py
-      - epg/sim/actions.py
-      - epg/sim/camera.py
       - epg/sim/config.py
-      - epg/sim/env.py
-      - epg/sim/footprint.py
-      - epg/sim/gripper.py
-      - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/datamodule.py
       - epg/train/datasets.py
       - epg/train/fit.py
       - epg/train/metrics.py
       - epg/train/modules.py
-      - epg/train/push_settings.py
       - epg/train/sampling.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -202,14 +179,9 @@ stages:
       - data/models/graspnet.pt
       - data/models/criticnet.pt
       - epg/action_space.py
-      - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/push_gain_tasks.py
-      - epg/evaluation/settings.py
       - epg/execution.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
@@ -242,7 +214,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_learner.py
@@ -300,14 +271,10 @@ stages:
     deps:
       - data/grasps.zarr
       - epg/action_space.py
-      - epg/baselines/settings.py
-      - epg/data/collect.py
       - epg/data/location.py
       - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/closed_loop.py
-      - epg/evaluation/settings.py
-      - epg/execution.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
@@ -331,14 +298,12 @@ stages:
       - epg/sim/footprint.py
       - epg/sim/gripper.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/datamodule.py
       - epg/train/datasets.py
       - epg/train/fit.py
       - epg/train/metrics.py
       - epg/train/modules.py
-      - epg/train/push_settings.py
       - epg/train/sampling.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -369,13 +334,9 @@ stages:
     deps:
       - data/grasps.zarr
       - epg/action_space.py
-      - epg/baselines/settings.py
-      - epg/data/collect.py
       - epg/data/location.py
       - epg/data/store.py
       - epg/devices.py
-      - epg/evaluation/settings.py
-      - epg/execution.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
@@ -391,21 +352,13 @@ stages:
       - epg/models/unet.py
       - epg/report/curves.py
       - epg/settings.py
-      - epg/sim/actions.py
-      - epg/sim/camera.py
       - epg/sim/config.py
-      - epg/sim/env.py
-      - epg/sim/footprint.py
-      - epg/sim/gripper.py
-      - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/datamodule.py
       - epg/train/datasets.py
       - epg/train/fit.py
       - epg/train/metrics.py
       - epg/train/modules.py
-      - epg/train/push_settings.py
       - epg/train/sampling.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -441,14 +394,9 @@ stages:
       - data/models/twins/graspnet.pt
       - data/models/twins/criticnet.pt
       - epg/action_space.py
-      - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/push_gain_tasks.py
-      - epg/evaluation/settings.py
       - epg/execution.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
@@ -481,7 +429,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_learner.py
@@ -545,12 +492,7 @@ stages:
       - epg/baselines/network.py
       - epg/baselines/settings.py
       - epg/baselines/train.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
-      - epg/evaluation/settings.py
-      - epg/execution.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
@@ -580,11 +522,9 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/params.py
       - pipeline/train_baseline.py
@@ -630,12 +570,7 @@ stages:
       - epg/baselines/network.py
       - epg/baselines/settings.py
       - epg/baselines/train.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
-      - epg/evaluation/settings.py
-      - epg/execution.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
@@ -665,11 +600,9 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/params.py
       - pipeline/train_baseline.py
@@ -716,13 +649,9 @@ stages:
       - epg/baselines/network.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/push_gain_tasks.py
-      - epg/evaluation/settings.py
       - epg/execution.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
@@ -756,7 +685,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_learner.py
@@ -806,10 +734,6 @@ stages:
       - data/models/criticnet_finetuned.pt
       - data/models/pushnet.pt
       - epg/action_space.py
-      - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
@@ -852,7 +776,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_settings.py
@@ -891,10 +814,6 @@ stages:
       - data/models/criticnet_finetuned.pt
       - data/models/pushnet.pt
       - epg/action_space.py
-      - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
@@ -937,7 +856,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_settings.py
@@ -977,10 +895,6 @@ stages:
       - data/models/criticnet_finetuned.pt
       - data/models/pushnet.pt
       - epg/action_space.py
-      - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
@@ -1023,7 +937,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_settings.py
@@ -1062,9 +975,6 @@ stages:
       - epg/baselines/network.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
@@ -1108,7 +1018,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_settings.py
@@ -1151,9 +1060,6 @@ stages:
       - epg/baselines/network.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
@@ -1197,7 +1103,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_settings.py
@@ -1241,9 +1146,6 @@ stages:
       - epg/baselines/network.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
@@ -1287,7 +1189,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_settings.py
@@ -1327,9 +1228,6 @@ stages:
       - epg/baselines/network.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
@@ -1373,7 +1271,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_settings.py
@@ -1416,9 +1313,6 @@ stages:
       - epg/baselines/network.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
@@ -1462,7 +1356,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_settings.py
@@ -1506,9 +1399,6 @@ stages:
       - epg/baselines/network.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
@@ -1552,7 +1442,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_settings.py
@@ -1593,9 +1482,6 @@ stages:
       - epg/baselines/network.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
@@ -1639,7 +1525,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_settings.py
@@ -1683,10 +1568,6 @@ stages:
       - epg/baselines/nets.py
       - epg/baselines/network.py
       - epg/baselines/policy.py
-      - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
@@ -1730,7 +1611,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_settings.py
@@ -1769,10 +1649,6 @@ stages:
       - data/models/twins/criticnet_finetuned.pt
       - data/models/twins/pushnet.pt
       - epg/action_space.py
-      - epg/baselines/settings.py
-      - epg/data/collect.py
-      - epg/data/location.py
-      - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
@@ -1815,7 +1691,6 @@ stages:
       - epg/sim/gripper.py
       - epg/sim/masks.py
       - epg/sim/objects.py
-      - epg/tools/settings_yaml.py
       - epg/tracking.py
       - epg/train/fit.py
       - epg/train/push_settings.py
@@ -1900,7 +1775,9 @@ stages:
       - epg/policy/pushing.py
       - epg/report/curves.py
       - epg/report/evaluation.py
+      - epg/sim/actions.py
       - epg/sim/camera.py
+      - epg/sim/footprint.py
       - epg/tracking.py
       - epg/train/fit.py
       - pipeline/common.py

@@ -35,9 +35,11 @@ KINDS = ("pool", "ray")
 class ExecutorSettings:  # where collect and evaluation run tasks (epg/execution.py); results do not depend on it
     kind: str = "pool"  # pool: local processes; ray: Ray tasks (README: "Running the paper profile on a cluster")
     """"pool": local worker processes (fork); "ray": Ray tasks on a local Ray or a cluster."""
-    address: str | None = None  # e.g. auto or ray://head:10001; null: $RAY_ADDRESS, else a local Ray of `workers`
+    address: str | None = None  # auto, or the head's host:6379; null: $RAY_ADDRESS, else a local Ray of `workers`
     # CPUs
-    """Ray cluster to join (e.g. "ray://head:10001" or "auto"); None: $RAY_ADDRESS, else a local Ray."""
+    """Ray cluster to join, from one of its nodes: "auto" (the cluster that `ray start` runs on this machine) or
+    the head's address "host:6379" (`ray start --head` prints it); None: $RAY_ADDRESS, else a local Ray of
+    ``workers`` CPUs. Ray Client addresses ("ray://head:10001") are not supported."""
     max_retries: int = 3  # Ray: reruns of a task lost with its worker or node
     """Ray: how many times a task lost with its worker or node is rerun."""
 
@@ -112,8 +114,10 @@ def start_ray(settings: ExecutorSettings, workers: int) -> bool:
     (0: every core). Returns whether this call started Ray (and so should stop it)."""
     address = settings.ray_address()
     if address:
-        # `ray start` (Ray 2.60) enables token authentication and writes the token to ~/.ray/auth_token; a driver
-        # sends it only with RAY_AUTH_MODE=token, read when Ray is imported. Where a token is at hand, use it.
+        # Ray 2.60: with RAY_AUTH_MODE unset, `ray start` enables token authentication when a token exists
+        # ($RAY_AUTH_TOKEN, or the file $RAY_AUTH_TOKEN_PATH or ~/.ray/auth_token, e.g. from `ray get-auth-token
+        # --generate`); it creates none. A driver joining an explicit address sends the token only with
+        # RAY_AUTH_MODE=token, read when Ray is imported. Where a token is at hand, use it.
         token = os.environ.get("RAY_AUTH_TOKEN") or os.path.exists(
             os.environ.get("RAY_AUTH_TOKEN_PATH", os.path.expanduser("~/.ray/auth_token")))
         if token and "RAY_AUTH_MODE" not in os.environ and "ray" not in sys.modules:

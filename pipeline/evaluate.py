@@ -18,7 +18,7 @@ from epg.execution import ExecutorSettings, resolved_workers
 from epg.methods import Row, find, resolve, results_dir
 from epg.sim.config import SimSettings
 from epg.train.push_settings import PushSettings
-from epg.train.settings import TrainSettings
+from epg.train.settings import CriticTrainSettings
 from pipeline.common import stage_parser, tracked, write_json
 from pipeline.params import load_params, section
 
@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> None:
     sim_s = section(params, "sim", SimSettings)
     ps = section(params, "push", PushSettings)
     es = section(params, "evaluate", EvalSettings)
-    crop = section(params, "train_critic", TrainSettings).crop_px
+    crop = section(params, "train_critic", CriticTrainSettings).crop_px
     paths = net_paths(row, args.net)
     loaders = {n.role: n.loader for n in row.nets}
     epg_roles = ("graspnet", "criticnet", "pushnet")

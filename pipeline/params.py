@@ -34,18 +34,13 @@ def load_params(path: str | os.PathLike = "params.yaml") -> dict[str, Any]:
     return raw
 
 
-def section(params: dict[str, Any], name: str, cls: type[T] | None = None) -> T:
+def section(params: dict[str, Any], name: str, cls: type[T]) -> T:
     """The typed, validated settings of one section (errors name the file, the profile and the key).
 
-    ``cls`` defaults to the section's class in ``epg.tools.settings_yaml.SECTIONS`` (the one place that maps
-    sections to classes); pass it only to name the type for a type checker.
+    ``cls`` is the section's class in ``epg.tools.settings_yaml.SECTIONS`` (a test checks the stages' classes
+    against it); it is passed, not looked up there, so that a stage imports (and depends on) only its own
+    sections' settings code.
     """
-    if cls is None:
-        from epg.tools.settings_yaml import SECTIONS
-
-        if name not in SECTIONS:
-            raise ValueError(f"{name!r} is not a params section; sections: {list(SECTIONS)}")
-        cls = SECTIONS[name]
     where = f"{params.get('_path', 'params.yaml')} ({params.get('profile', 'default')} profile): {name}"
     return from_mapping(cls, params.get(name, {}), where)
 

@@ -16,6 +16,7 @@ from epg.devices import resolve_device
 from epg.evaluation.push_gain_tasks import PUSHERS, CheckSetup, run_check
 from epg.execution import ExecutorSettings, resolved_workers
 from epg.models.checkpoint import load_checkpoint, save_checkpoint
+from epg.models.configuration import ModelSettings
 from epg.models.factory import build_pushnet
 from epg.policy.episodes import PushEpisodes
 from epg.policy.grasp_module import EPGGraspModule
@@ -25,7 +26,7 @@ from epg.report.episodes import bandit_episode_pair
 from epg.report.push_curves import plot_push_curves
 from epg.sim.config import SimSettings
 from epg.sim.env import PushGraspSim
-from epg.sim.masks import DepthEdgeMasks, SimMasks
+from epg.sim.masks import mask_source
 from epg.train.fit import seed_everything
 from epg.train.push_learner import CriticFineTuner, PushLearner
 from epg.train.push_settings import PushSettings
@@ -42,10 +43,8 @@ def main(argv: list[str] | None = None) -> None:
                         out="data/models/pushnet.pt", critic_out="data/models/criticnet_finetuned.pt",
                         reports="reports/train_push").parse_args(argv)
     params = load_params(args.params)
-    sim_s = section(params, "sim", SimSettings)
-    ps = section(params, "push", PushSettings)
+    sim_s, ps, ms = bandit_sections(params)
     ex = section(params, "executor", ExecutorSettings)  # read now: a bad value fails before the training, not after
-    ms = model_settings(params, sim_s.image_size)
     crop = section(params, "train_critic", CriticTrainSettings).crop_px  # the crop CriticNet was trained on
     for path in (args.graspnet, args.criticnet):
         if not Path(path).exists():
@@ -58,22 +57,15 @@ def main(argv: list[str] | None = None) -> None:
         if st.image_size != sim_s.image_size:
             raise ValueError(f"{path} was trained on {st.image_size} px images, sim.image_size is {sim_s.image_size}")
     graspnet, criticnet = graspnet.to(device), criticnet.to(device)
-    seed_everything(ps.seed)  # before PushNet is built: its initial weights are seeded
-    pushnet = build_pushnet(ms).to(device)
-    # separate streams: the twin's augmentation draws must not change the scenes the bandit sees
-    env_rng, act_rng, learn_rng, critic_rng = (np.random.default_rng([ps.seed, k]) for k in range(4))
+    pushnet, (env_rng, act_rng, learn_rng, critic_rng) = new_bandit(ps, ms, device)
     reports = Path(args.reports)
     (reports / "episodes").mkdir(parents=True, exist_ok=True)
     settings = {"push": asdict(ps), "sim": asdict(sim_s), "model": asdict(ms), "critic_crop_px": crop}
-    masks = SimMasks() if ps.masks == "sim" else DepthEdgeMasks()
     with tracked("train_push", settings, not args.no_mlflow, {"profile": str(params.get("profile", "default"))}) \
             as run, PushGraspSim(sim_s) as sim:
         grasp = EPGGraspModule(graspnet, criticnet, sim.space, crop)
         criticnet.train()  # stays in train mode (acts under no_grad): see epg/train/push_learner.py
-        env = PushEpisodes(sim, GraspImagination(sim, grasp), masks, ps.max, ps.min_objects, ps.max_objects,
-                           "train", env_rng)
-        learner = PushLearner(pushnet, sim.space, ps.lr, ps.huber_delta, ps.batch_size, ps.replay_size,
-                              augment=not ms.equivariant, rng=learn_rng, rotations=ps.twin_rotations)
+        env, learner = bandit_env(sim, grasp, pushnet, ps, ms, env_rng, learn_rng)
         critic = CriticFineTuner(criticnet, sim.space, crop, ps.critic_lr, ps.critic_batch_size, ps.replay_size,
                                  critic_rng)
         pictures = []
@@ -95,7 +87,7 @@ def main(argv: list[str] | None = None) -> None:
             history = train_push(env, learner, critic, ps, sim_s.push_distance_m, act_rng, on_episode, on_step)
         save_checkpoint(args.out, pushnet, ms)
         save_checkpoint(args.critic_out, criticnet, c_settings)
-        _write_curve(history, reports)
+        write_curve(history, reports)
         for i, ep in enumerate(pictures):
             save_png(reports / "episodes" / f"train_{i + 1}.png",
                      bandit_episode_pair(sim.space, ep, sim_s.push_distance_m, f"training episode {i + 1}"))
@@ -111,8 +103,39 @@ def main(argv: list[str] | None = None) -> None:
         for name in {n for n, _ in shots}:
             for i, img in enumerate([im for n, im in shots if n == name], 1):
                 save_png(reports / "episodes" / f"eval_{name}_{i}.png", img)
-        metrics = _metrics(history, gain)
+        metrics = push_metrics(history, gain)
         finish("train_push", run, metrics, reports, settings, artifacts=(args.out, args.critic_out))
+
+
+# ------------------------------------------------------------------ shared with pipeline/train_push_baseline_grasp.py
+def bandit_sections(params: dict) -> tuple[SimSettings, PushSettings, ModelSettings]:
+    """The ``sim``, ``push`` and ``model`` sections a bandit stage reads (the nets' image size is ``sim``'s)."""
+    sim_s = section(params, "sim", SimSettings)
+    return sim_s, section(params, "push", PushSettings), model_settings(params, sim_s.image_size)
+
+
+def new_bandit(ps: PushSettings, ms: ModelSettings, device: torch.device | None = None
+               ) -> tuple[torch.nn.Module, tuple[np.random.Generator, ...]]:
+    """A new PushNet, its initial weights seeded by ``push.seed`` (on ``device``; None: where it was built), and
+    the bandit's four random streams: scenes, actions, PushNet's learner, CriticNet's fine-tuning."""
+    seed_everything(ps.seed)  # before PushNet is built: its initial weights are seeded
+    pushnet = build_pushnet(ms)
+    if device is not None:
+        pushnet = pushnet.to(device)
+    # separate streams: the twin's augmentation draws must not change the scenes the bandit sees
+    return pushnet, tuple(np.random.default_rng([ps.seed, k]) for k in range(4))
+
+
+def bandit_env(sim: PushGraspSim, grasp, pushnet: torch.nn.Module, ps: PushSettings, ms: ModelSettings,
+               env_rng: np.random.Generator, learn_rng: np.random.Generator) -> tuple[PushEpisodes, PushLearner]:
+    """The bandit's environment (training scenes of ``push.min_objects``-``push.max_objects`` objects, ``push.masks``'
+    masks, the Grasp Imagination Module over the grasp module ``grasp``) and PushNet's learner (rotation
+    augmentation for a non-equivariant twin)."""
+    env = PushEpisodes(sim, GraspImagination(sim, grasp), mask_source(ps.masks), ps.max, ps.min_objects,
+                       ps.max_objects, "train", env_rng)
+    learner = PushLearner(pushnet, sim.space, ps.lr, ps.huber_delta, ps.batch_size, ps.replay_size,
+                          augment=not ms.equivariant, rng=learn_rng, rotations=ps.twin_rotations)
+    return env, learner
 
 
 def _mean(rows: list[dict], key: str) -> float | None:
@@ -120,7 +143,9 @@ def _mean(rows: list[dict], key: str) -> float | None:
     return float(np.mean(v)) if v else None  # None: JSON null, not NaN
 
 
-def _metrics(history: list[dict], gain: dict) -> dict:
+def push_metrics(history: list[dict], gain: dict) -> dict:
+    """A bandit stage's metrics.json: the training curve's quarters and the push-gain check's counts (``gain``:
+    ``{"targets": 0}`` without a check)."""
     q = len(history) // 4 or 1
     wall = history[-1]["wall_s"] if history else 0.0
     m = {"steps": len(history), "train_wall_s": wall, "steps_per_s": len(history) / wall if wall else 0.0,
@@ -139,7 +164,7 @@ def _metrics(history: list[dict], gain: dict) -> dict:
     return m
 
 
-def _write_curve(history: list[dict], reports: Path) -> None:
+def write_curve(history: list[dict], reports: Path) -> None:
     """Per-step rows for `dvc plots` and the curve picture (a header only when nothing was trained)."""
     keys = ["step", "reward", "epsilon", "push_loss", "critic_mse", "score_before", "score_after", "success_after",
             "explored", "wall_s"]

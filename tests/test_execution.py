@@ -3,8 +3,10 @@ worker is rerun; bad settings are named."""
 
 import os
 import signal
+import sys
 import threading
 import time
+from itertools import combinations
 from pathlib import Path
 
 import pytest
@@ -13,6 +15,7 @@ from epg.execution import ExecutorSettings, run_ordered
 from epg.settings import from_mapping
 
 _STATE: dict = {}
+RAY = str(Path(sys.executable).parent / "ray")  # the venv's own `ray` command, also when the venv is not activated
 
 
 def _init(offset: int) -> None:
@@ -25,9 +28,19 @@ def _task(i: int) -> tuple[int, int]:
     return i, i * i + _STATE["offset"]
 
 
-def _slow_task(i: int) -> tuple[int, int]:
+def _slow_task(i: int) -> tuple[int, int, float, float]:
+    t0 = time.time()
     time.sleep(0.6)
-    return i, os.getpid()
+    return i, os.getpid(), t0, time.time()
+
+
+def _counted_task(item: tuple[int, str]) -> int:
+    """Leaves a file per attempt in the folder; task 1 raises."""
+    i, folder = item
+    Path(folder, f"attempt-{i}-{os.getpid()}-{time.time_ns()}").touch()
+    if i == 1:
+        raise ValueError("a bug in task 1")
+    return i
 
 
 @pytest.mark.parametrize("kind,workers", [("pool", 1), ("pool", 2), ("ray", 1), ("ray", 2)])
@@ -51,8 +64,18 @@ def test_a_ray_task_lost_with_its_worker_is_rerun(busy_ray_worker):
     threading.Thread(target=kill_a_busy_worker, daemon=True).start()
     out = list(run_ordered(_slow_task, range(6), 2, _init, (0,), ExecutorSettings(kind="ray", max_retries=2)))
     assert killed, "no Ray worker was seen running a task"
-    assert [i for i, _ in out] == list(range(6))  # every task, once, in order: the lost one was rerun
-    assert len({pid for _, pid in out}) >= 2
+    assert [i for i, *_ in out] == list(range(6))  # every task, once, in order: the lost one was rerun
+    # two workers: some two tasks ran at the same time (one worker, even a restarted one, runs them one by one)
+    assert any(a[2] < b[3] and b[2] < a[3] for a, b in combinations(out, 2))
+
+
+def test_a_ray_task_that_raises_is_not_retried(tmp_path):
+    """An exception raised by the task itself is a bug: it stops the run with the task's error, after one attempt
+    (retries are for tasks lost with their worker), even with retries allowed."""
+    items = [(i, str(tmp_path)) for i in range(3)]
+    with pytest.raises(ValueError, match="a bug in task 1"):
+        list(run_ordered(_counted_task, items, 1, _init, (0,), ExecutorSettings(kind="ray", max_retries=2)))
+    assert len(list(tmp_path.glob("attempt-1-*"))) == 1
 
 
 def test_bad_executor_settings_are_named():
@@ -69,19 +92,18 @@ def test_a_running_cluster_is_joined_by_its_address_and_left_running(tmp_path):
     tasks run on that cluster, and the cluster is still up after the driver has gone."""
     import socket
     import subprocess
-    import sys
 
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     address = f"127.0.0.1:{port}"
     env = {k: v for k, v in os.environ.items() if k not in ("RAY_ADDRESS", "RAY_AUTH_MODE")}
-    head = subprocess.Popen(["ray", "start", "--head", "--block", f"--port={port}", "--num-cpus=2",
+    head = subprocess.Popen([RAY, "start", "--head", "--block", f"--port={port}", "--num-cpus=2",
                              "--include-dashboard=false", "--node-ip-address=127.0.0.1"], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         for _ in range(120):  # until the head answers
-            if subprocess.run(["ray", "status", f"--address={address}"], capture_output=True,
+            if subprocess.run([RAY, "status", f"--address={address}"], capture_output=True,
                               env={**env, "RAY_AUTH_MODE": "token"}, timeout=60).returncode == 0:
                 break
             time.sleep(1)
@@ -93,7 +115,7 @@ def test_a_running_cluster_is_joined_by_its_address_and_left_running(tmp_path):
         assert run.returncode == 0, run.stderr[-3000:]
         assert "[(0, 3), (1, 4), (2, 7), (3, 12), (4, 19)]" in run.stdout
         assert f":{port}" in run.stderr and "Connected to Ray cluster" in run.stderr  # joined, did not start one
-        status = subprocess.run(["ray", "status", f"--address={address}"], capture_output=True, text=True,
+        status = subprocess.run([RAY, "status", f"--address={address}"], capture_output=True, text=True,
                                 env={**env, "RAY_AUTH_MODE": "token"}, timeout=120)
         assert status.returncode == 0 and "/2.0 CPU" in status.stdout, status.stdout + status.stderr
     finally:  # this test's cluster only (not `ray stop`, which stops every Ray of the user)

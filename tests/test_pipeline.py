@@ -80,7 +80,10 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
     assert len((reports / "train_push/curve.csv").read_text().splitlines()) == 4
     assert (reports / "train_push/curve.png").exists()
     gain = json.loads((reports / "train_push/push_gain.json").read_text())
-    assert gain["none"]["successes"] == 0 and set(gain) >= {"random", "pushnet", "episodes"}
+    assert set(gain) >= {"none", "random", "pushnet", "episodes"} and gain["targets"] == len(gain["episodes"]) == 1
+    for pusher in ("random", "pushnet"):  # the counts are the episodes', and no target is freed without a push
+        assert gain[pusher]["successes"] == sum(e[pusher]["success"] for e in gain["episodes"])
+        assert all(e[pusher]["pushes"] or not e[pusher]["success"] for e in gain["episodes"])
     goal = json.loads((reports / "evaluate/goal/results.json").read_text())
     assert set(goal["summary"]) == {"epg", "epg_no_push", "epg_depth"} and "4" in goal["push_gain"]
     assert json.loads((reports / "evaluate/goal/metrics.json").read_text())["epg"]["4"]["gsr"] is not None

@@ -32,7 +32,7 @@ def test_every_profile_builds_every_section(tmp_path, profile):
     p = load_params(f)
     assert p["profile"] == profile
     assert set(p) - {"_path", "profile"} == set(SECTIONS)
-    built = {name: section(p, name) for name in SECTIONS}
+    built = {name: section(p, name, cls) for name, cls in SECTIONS.items()}
     assert {name: type(s) for name, s in built.items()} == SECTIONS
     sim = built["sim"]
     model = model_settings(p, sim.image_size)
@@ -110,12 +110,15 @@ def test_dvc_exp_run_applies_an_explicit_override_after_the_profile(tmp_path):
     assert seen["push"]["max"] == 3 and seen["push"]["steps"] == 2000
 
 
-GOAL_ROWS = {f"evaluate_rows_goal@{m}" for m in ("xu2021", "wang2022", "wang_grasp_epg_push", "epg_grasp_wang_push",
-                                                 "epg_non_equi")}
-CLEARING = {"evaluate_clearing", "evaluate_rows_clearing@xu2021", "evaluate_rows_clearing@wang2022"}
-CONSTRAINED = {"evaluate_constrained", "evaluate_rows_constrained@xu2021", "evaluate_rows_constrained@wang2022"}
+GOAL_ROWS = {f"evaluate_goal_{m}" for m in ("xu2021", "wang2022", "wang_grasp_epg_push", "epg_grasp_wang_push",
+                                           "epg_non_equi")}
+CLEARING = {"evaluate_clearing", "evaluate_clearing_xu2021", "evaluate_clearing_wang2022"}
+CONSTRAINED = {"evaluate_constrained", "evaluate_constrained_xu2021", "evaluate_constrained_wang2022"}
 EVALUATE = {"evaluate_goal"} | GOAL_ROWS | CLEARING | CONSTRAINED
-BASELINES = {"train_baseline@xu2021", "train_baseline@wang2022"}
+BASELINES = {"train_baseline_xu2021", "train_baseline_wang2022"}
+# the rows that grasp with a baseline's Q (the others grasp at push.tau)
+BASELINE_GRASP = {"evaluate_goal_wang_grasp_epg_push"} | {f"evaluate_{task}_{m}" for m in ("xu2021", "wang2022")
+                                                          for task in ("goal", "clearing", "constrained")}
 TWINS = {"train_grasp_twin", "train_critic_twin", "train_push_twin"}
 BANDITS = {"train_push", "train_push_twin", "train_push_wang_grasp"}
 
@@ -145,8 +148,7 @@ def _param_changes(repo: Path) -> dict:
                                          (("evaluate", "clearing_max_failures"), CLEARING),
                                          (("baselines", "steps"), BASELINES),
                                          (("baselines", "mixed_push_steps"), {"train_push_wang_grasp"}),
-                                         (("baselines", "grasp_q_threshold"), BASELINES | GOAL_ROWS
-                                          | CLEARING - {"evaluate_clearing"} | CONSTRAINED - {"evaluate_constrained"}),
+                                         (("baselines", "grasp_q_threshold"), BASELINES | BASELINE_GRASP),
                                          (("evaluate", "workers"), set()),
                                          (("collect", "workers"), {"collect"})])
 def test_a_stage_depends_only_on_the_keys_it_reads(tmp_path, key, reruns):
@@ -184,8 +186,8 @@ def test_every_default_params_value_is_its_dataclass_default(name):
     for key in NOT_PARAMS.get(name, {}):
         defaults.pop(key)
     differences = {k: (committed[name].get(k, "<missing>"), defaults.get(k, "<missing>"))
-                   for k in set(committed[name]) | set(defaults) if committed[name].get(k) != defaults.get(k)
-                   or (k in committed[name]) != (k in defaults)}
+                   for k in set(committed[name]) | set(defaults)
+                   if committed[name].get(k, "<missing>") != defaults.get(k, "<missing>")}
     assert not differences, f"{name}: params.yaml value vs {SECTIONS[name].__name__} default: {differences}"
 
 
@@ -239,3 +241,22 @@ def test_a_profile_lists_only_what_differs_from_the_defaults(profile):
 
 def test_a_plain_dash_s_can_set_a_code_default():
     assert yaml.safe_load(compose(["train_grasp.threads=8"]))["train_grasp"]["threads"] == 8
+
+
+def test_every_section_is_read_with_its_own_class():
+    """``section(params, "train_critic", X)``: X must be the section's class (SECTIONS), so that a read falls back
+    on no other section's defaults."""
+    import ast
+
+    from epg.tools.settings_yaml import SECTIONS
+
+    wrong = []
+    for path in sorted([*(ROOT / "pipeline").rglob("*.py"), *(ROOT / "epg").rglob("*.py")]):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (isinstance(node, ast.Call) and getattr(node.func, "id", None) == "section" and len(node.args) == 3
+                    and isinstance(node.args[1], ast.Constant) and isinstance(node.args[2], ast.Name)):
+                name, cls = node.args[1].value, node.args[2].id
+                if cls != SECTIONS[name].__name__:
+                    wrong.append(f"{path.relative_to(ROOT)}:{node.lineno}: {name} read as {cls}, not "
+                                 f"{SECTIONS[name].__name__}")
+    assert not wrong, wrong

@@ -55,6 +55,11 @@ class QGraspModule:
     def score(self, height: np.ndarray, labels: np.ndarray, target: int, choice: GraspChoice) -> float:
         return float(np.clip(choice.q, 0.0, 1.0))
 
+    def scene_grasp_map(self, height: np.ndarray, labels: np.ndarray) -> np.ndarray:
+        # clearing's target: for the goal-conditioned nets all objects together are the goal (one map per scene,
+        # as for the goal-agnostic ones)
+        return self.grasp_maps(height, labels > 0)
+
 
 class BaselinePushNet(torch.nn.Module):
     """A baseline's push Q-network behind PushNet's call (height, target mask, labels, target) -> (1, n_push, H, W),
@@ -76,28 +81,10 @@ class QPushGraspPolicy(PushGraspPolicy):
     at least the threshold or after ``max_pushes`` pushes, else the best candidate push, here by a baseline's push
     net (None: never push). Pushes are the environment's candidates (start on free table near the goal, run into an
     object): Xu masks the push Q to free space, Wang to the objects; our push executor starts every push on free
-    table. Only clearing's target choice differs from ``PushGraspPolicy``."""
+    table. Clearing's target is ``PushGraspPolicy``'s: the best mask on the grasp module's scene map (for
+    ``QGraspModule``, the grasp Q with all objects as the goal)."""
 
     def __init__(self, grasp: GraspModule, push_nets: BaselineNets | None, space: ActionSpace,
                  push_distance_m: float, threshold: float, max_pushes: int, reach_m: float = 0.12):
         pushnet = BaselinePushNet(push_nets, space) if push_nets is not None else None
         super().__init__(grasp, pushnet, space, push_distance_m, threshold, max_pushes, reach_m)
-
-    def best_target(self, height: np.ndarray, labels: np.ndarray, min_area_px: int = 1) -> int:
-        """Clearing's target: the mask whose best grasp scores highest (for the goal-conditioned Xu net, all
-        objects together are the goal: one map per scene, as for Wang's goal-agnostic net)."""
-        return best_target_by_scores(self.grasp, height, labels, min_area_px)
-
-
-def best_target_by_scores(grasp: GraspModule, height: np.ndarray, labels: np.ndarray, min_area_px: int) -> int:
-    ids, counts = np.unique(labels[labels > 0], return_counts=True)
-    ids = ids[counts >= min_area_px]
-    if not len(ids):
-        return 0
-    if isinstance(grasp, QGraspModule):
-        q = grasp.grasp_maps(height, labels > 0)
-        scores = {int(k): (c.q if (c := best_grasp_in_mask(q, labels == k, grasp.space)) else -np.inf) for k in ids}
-    else:
-        scores = {int(k): (c.q if (c := grasp.propose(height, labels, int(k))) else -np.inf) for k in ids}
-    best = max(scores, key=lambda k: scores[k])
-    return best if np.isfinite(scores[best]) else 0

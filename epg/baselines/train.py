@@ -41,8 +41,8 @@ from epg.baselines.settings import BaselineSettings
 from epg.policy.episodes import mask_of
 from epg.policy.grasping import best_grasp_in_mask
 from epg.policy.pushing import push_candidates
+from epg.sim.actions import STILL_OBJECT_M  # as in step 2's episodes
 
-STILL_M = 0.001  # a push after which no object moved this much changed nothing (as in step 2's episodes)
 MIN_MASK_PX = 10  # goals are masks of at least this many pixels (as in collection)
 
 
@@ -204,7 +204,7 @@ class BaselineTrainer:
         res = self.sim.push(float(x), float(y), float(th), obs=obs)
         for gone in res.left_workspace:
             self.sim.remove_object(gone)
-        moved = not res.blocked and max(res.moved_m.values(), default=0.0) >= STILL_M
+        moved = not res.blocked and max(res.moved_m.values(), default=0.0) >= STILL_OBJECT_M
         self.stale = 0 if moved else self.stale + 1
         obs2 = self.sim.observe()
         labels2 = self.masks.labels(obs2)

@@ -16,7 +16,8 @@ from tqdm import tqdm
 from epg.policy.episodes import Episode, PushEpisodes
 from epg.policy.pushing import choose_push, push_candidates, push_q_maps
 
-EVAL_SEED = 515151  # held-out scenes: never the training scenes (those draw seeds from the stage's generator)
+PUSH_GAIN_SCENES_SEED = 515151  # train_push's push-gain check: held-out scenes, never the training scenes (those draw
+# seeds from the stage's generator), never the evaluation tables' (epg.evaluation.tasks.TABLE_SCENES_SEED)
 
 
 def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -46,24 +47,30 @@ def pushnet_pusher(space, push_distance_m: float, reach_m: float) -> Callable:
 
 
 def scene_targets(env: PushEpisodes, pushnet, pushers: dict[str, Callable], scene: int, n_objects: int,
-                  seed: int = EVAL_SEED, picture: Callable | None = None, n_pictures: int = 0) -> list[dict]:
+                  seed: int = PUSH_GAIN_SCENES_SEED, picture: Callable | None = None,
+                  n_pictures: int = 0) -> list[dict]:
     """Every push-gain target of one held-out scene: ``{"record": ..., "mismatches": k, "pictures": [...]}`` in
     object order. A target depends only on (seed, scene, object), never on the targets before it."""
     scene_seed = seed + scene
     env.new_scene(n_objects, seed=scene_seed)
     out, drawn = [], {name: 0 for name in pushers}
-    for obj in sorted(env.sim.objects):
-        # every pusher starts from a freshly dropped copy of the scene (same seed, same scene): a restored
-        # state was measured to differ after many pushes (Bullet's broadphase is not part of a saved state)
-        env.new_scene(n_objects, seed=scene_seed)
+    for k, obj in enumerate(sorted(env.sim.objects)):
+        # every target, and every pusher on it, starts from a freshly dropped copy of the scene (same seed, same
+        # scene): a restored state was measured to differ after many pushes (Bullet's broadphase is not part of a
+        # saved state). A drop resets the whole simulation, so the first target starts from the drop that listed
+        # the objects, and the first pusher from the drop on which its target was found (as if dropped again)
+        if k:
+            env.new_scene(n_objects, seed=scene_seed)
         first = env.episode_for(obj)
         if first is None:
             continue  # hidden, or its first imagined grasp succeeds: not a push-gain target
-        record, mismatches, pictures = {"scene": scene, "object": obj, "before": first.before.score}, 0, []
-        for name, choose in pushers.items():
-            env.new_scene(n_objects, seed=scene_seed)
-            ep = env.episode_for(obj)
-            if ep is None or ep.before != first.before:
+        start = first.before  # ``first`` itself moves on with the first pusher's pushes
+        record, mismatches, pictures = {"scene": scene, "object": obj, "before": start.score}, 0, []
+        for i, (name, choose) in enumerate(pushers.items()):
+            if i:
+                env.new_scene(n_objects, seed=scene_seed)
+            ep = env.episode_for(obj) if i else first
+            if ep is None or ep.before != start:
                 mismatches += 1  # counted and reported; the pusher still runs from its own start
                 if ep is None:
                     record[name] = {"success": False, "pushes": []}
@@ -123,7 +130,7 @@ def first_targets(per_scene, n_targets: int) -> list[dict]:
 
 
 def compare_pushers(env: PushEpisodes, pushnet, pushers: dict[str, Callable], n_targets: int,
-                    object_counts: tuple[int, ...], seed: int = EVAL_SEED, max_scenes: int = 200,
+                    object_counts: tuple[int, ...], seed: int = PUSH_GAIN_SCENES_SEED, max_scenes: int = 200,
                     picture: Callable | None = None, n_pictures: int = 0) -> tuple[dict, list]:
     """({"targets": n, "<name>": {"successes", "rate", "ci95", "pushes"}, "paired": {...}, "episodes": [...]},
     pictures) over ``n_targets``; ``picture(ep, name)`` draws an episode (the first ``n_pictures`` of each pusher).

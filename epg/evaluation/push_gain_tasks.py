@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from epg.evaluation.push_gain import (
-    EVAL_SEED,
+    PUSH_GAIN_SCENES_SEED,
     first_targets,
     pushnet_pusher,
     random_pusher,
@@ -39,7 +39,7 @@ class CheckSetup:
     reach_m: float
     object_counts: tuple[int, ...]
     n_pictures: int = 3
-    seed: int = EVAL_SEED
+    seed: int = PUSH_GAIN_SCENES_SEED
     pushers: tuple[str, ...] = ("random", "pushnet")  # () with push.max = 0: only the no-push reference
 
 
@@ -54,14 +54,14 @@ def _init(setup: CheckSetup) -> None:
     from epg.policy.grasp_module import EPGGraspModule
     from epg.policy.imagination import GraspImagination
     from epg.sim.env import PushGraspSim
-    from epg.sim.masks import DepthEdgeMasks, SimMasks
+    from epg.sim.masks import mask_source
 
     torch.set_num_threads(1)  # one thread per worker, also in-process: results must not depend on the workers
     graspnet, _ = load_checkpoint(setup.graspnet)
     criticnet, _ = load_checkpoint(setup.criticnet)
     pushnet, _ = load_checkpoint(setup.pushnet, train=True)  # PushNet acts in train mode, as in the bandit
     sim = PushGraspSim(setup.sim)
-    masks = SimMasks() if setup.masks == "sim" else DepthEdgeMasks()
+    masks = mask_source(setup.masks)
     grasp = EPGGraspModule(graspnet, criticnet, sim.space, setup.critic_crop_px)
     criticnet.train()  # as in train_push: the fine-tuned CriticNet stays in train mode (it acts under no_grad)
     # scenes come with their own seeds: the generator only stands in for PushEpisodes' random scenes

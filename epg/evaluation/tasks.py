@@ -40,10 +40,12 @@ from epg.execution import ExecutorSettings, run_ordered
 from epg.policy.decision import PushGraspPolicy
 from epg.policy.episodes import mask_of
 from epg.policy.imagination import _sim_label_under
+from epg.sim.actions import STILL_HEIGHT_M
+from epg.sim.masks import mask_source
 
-EVAL_SEED = 424242  # evaluation scenes never use training seeds (collection: 0-based SeedSequence streams)
+TABLE_SCENES_SEED = 424242  # the evaluation tables' scenes (goal, clearing): never training seeds (collection: 0-based
+# SeedSequence streams), never the push-gain check's (epg.evaluation.push_gain.PUSH_GAIN_SCENES_SEED)
 MIN_MASK_M2 = 1e-4  # masks under 1 cm^2 (objects almost hidden) are not targets: 10 px at 128 px, as in collection
-STILL_M = 0.002  # a push after which no height-map pixel changed by this much changed nothing
 TASKS = ("goal", "clearing", "constrained")
 BASELINE_LOADER = "epg.baselines.nets:BaselineNets.load"  # by name: EPG's evaluation never imports baseline code
 
@@ -100,13 +102,7 @@ class Context:
 
 def scene_seed(base: int, n_objects: int, seed: int, round_: int) -> int:
     """The scene of (object count, seed, round): shared by every configuration and by goal and clearing."""
-    return int(np.random.SeedSequence([EVAL_SEED, base, n_objects, seed, round_]).generate_state(1)[0])
-
-
-def mask_source(name: str):
-    from epg.sim.masks import DepthEdgeMasks, SimMasks
-
-    return SimMasks() if name == "sim" else DepthEdgeMasks()
+    return int(np.random.SeedSequence([TABLE_SCENES_SEED, base, n_objects, seed, round_]).generate_state(1)[0])
 
 
 def policy_for(ctx: Context, config: Config) -> PushGraspPolicy:
@@ -157,8 +153,8 @@ def min_mask_px(space) -> int:
     return max(1, round(MIN_MASK_M2 / space.pixel_size_m ** 2))
 
 
-def unchanged(before: np.ndarray, after: np.ndarray, tol_m: float = STILL_M) -> bool:
-    """Whether a push left the height map as it was (no pixel changed by ``tol_m``)."""
+def unchanged(before: np.ndarray, after: np.ndarray, tol_m: float = STILL_HEIGHT_M) -> bool:
+    """Whether an action (a push, a failed grasp) left the height map as it was (no pixel changed by ``tol_m``)."""
     return bool(np.abs(after - before).max() < tol_m)
 
 

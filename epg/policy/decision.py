@@ -18,7 +18,7 @@ import torch
 
 from epg.action_space import ActionSpace
 from epg.policy.grasp_module import GraspModule
-from epg.policy.grasping import GraspChoice, best_grasp_in_mask, grasp_map
+from epg.policy.grasping import GraspChoice, best_grasp_in_mask
 from epg.policy.pushing import PushChoice, choose_push, push_candidates, push_q_maps
 
 
@@ -73,21 +73,28 @@ class PushGraspPolicy:
         if not cands.any():
             return Decision("grasp", "no push candidate", choice, score)
         q = push_q_maps(self.pushnet, height, labels, target)
-        push = choose_push(q, cands, self.space, 0.0, np.random.default_rng(0))  # greedy: the rng is never drawn
+        # epsilon 0: always the best candidate under q (the rng is drawn once, and that draw cannot change the choice)
+        push = choose_push(q, cands, self.space, 0.0, np.random.default_rng(0))
         return Decision("push", "score < tau", choice, score, push)
 
     def best_target(self, height: np.ndarray, labels: np.ndarray, min_area_px: int = 1) -> int:
-        """The mask whose best grasp GraspNet rates highest (clutter clearing's target, paper Sec. IV-C); 0 if
-        there is no mask of at least ``min_area_px`` pixels."""
-        ids, counts = np.unique(labels[labels > 0], return_counts=True)
-        ids = ids[counts >= min_area_px]
-        if not len(ids):
-            return 0
-        q = grasp_map(self.grasp.graspnet, height) if hasattr(self.grasp, "graspnet") else None
-        best, best_q = 0, -np.inf
-        for k in ids:
-            c = best_grasp_in_mask(q, labels == k, self.space) if q is not None else \
-                self.grasp.propose(height, labels, int(k))
-            if c is not None and c.q > best_q:
-                best, best_q = int(k), c.q
-        return best
+        """Clutter clearing's target (paper Sec. IV-C): see ``best_target``."""
+        return best_target(self.grasp, self.space, height, labels, min_area_px)
+
+
+def best_target(grasp: GraspModule, space: ActionSpace, height: np.ndarray, labels: np.ndarray,
+                min_area_px: int = 1) -> int:
+    """Clutter clearing's target (paper Sec. IV-C): the mask whose best grasp on the grasp module's scene map
+    (``GraspModule.scene_grasp_map``) has the highest value, the lower id on a tie; 0 if no mask has at least
+    ``min_area_px`` pixels (or none has a value above -inf)."""
+    ids, counts = np.unique(labels[labels > 0], return_counts=True)
+    ids = ids[counts >= min_area_px]
+    if not len(ids):
+        return 0
+    q = grasp.scene_grasp_map(height, labels)
+    best, best_q = 0, -np.inf
+    for k in ids:
+        c = best_grasp_in_mask(q, labels == k, space)
+        if c is not None and c.q > best_q:
+            best, best_q = int(k), c.q
+    return best

@@ -25,10 +25,10 @@ import numpy as np
 
 from epg.policy.imagination import GraspImagination, ImaginedGrasp, push_reward
 from epg.policy.pushing import PushChoice
+from epg.sim.actions import STILL_OBJECT_M
 from epg.sim.camera import Observation
 
 NO_GRASP = ImaginedGrasp(None, 0.0, False, 0)
-STILL_M = 0.001  # a push after which no object moved this much left the scene as it was
 
 
 @dataclass
@@ -126,7 +126,7 @@ class PushEpisodes:
         if ep.done:
             raise RuntimeError("push on a finished episode")
         result = self.sim.push(choice.x, choice.y, choice.theta, obs=ep.obs)
-        if result.blocked or max(result.moved_m.values(), default=0.0) < STILL_M:
+        if result.blocked or max(result.moved_m.values(), default=0.0) < STILL_OBJECT_M:
             return self._record(ep, choice, ep.obs, ep.labels, ep.target, ep.before)
         if self.remove_fallen:
             for k in result.left_workspace:

@@ -1,4 +1,5 @@
-"""The grasp side of the push-grasp policy as an interface: a grasp proposer and a grasp scorer.
+"""The grasp side of the push-grasp policy as an interface: a grasp proposer and a grasp scorer, and the scene's
+grasp map by which clutter clearing picks its target.
 
 PushNet is trained against whatever grasp module the Grasp Imagination Module is given (the paper's Table I pairs
 a baseline's grasp module with our PushNet); ``EPGGraspModule`` is ours: GraspNet's best grasp on the target's
@@ -23,6 +24,10 @@ class GraspModule(Protocol):
     def score(self, height: np.ndarray, labels: np.ndarray, target: int, choice: GraspChoice) -> float:
         """How good that grasp looks, in [0, 1]."""
 
+    def scene_grasp_map(self, height: np.ndarray, labels: np.ndarray) -> np.ndarray:
+        """(n_grasp, H, W) grasp values over the whole scene, one map for all its masks: clutter clearing's target
+        is the mask with the highest value on it (``epg.policy.decision.best_target``)."""
+
 
 class EPGGraspModule:
     """GraspNet proposes (best entry of its grasp map on the target's mask), CriticNet scores."""
@@ -37,3 +42,6 @@ class EPGGraspModule:
 
     def score(self, height: np.ndarray, labels: np.ndarray, target: int, choice: GraspChoice) -> float:
         return critic_score(self.criticnet, height, labels, target, choice, self.space, self.crop)
+
+    def scene_grasp_map(self, height: np.ndarray, labels: np.ndarray) -> np.ndarray:
+        return grasp_map(self.graspnet, height)  # GraspNet sees no masks: the map ``propose`` reads each mask on

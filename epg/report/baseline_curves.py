@@ -10,14 +10,7 @@ import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-
-def _moving(v: np.ndarray, window: int) -> np.ndarray:
-    out = np.full(len(v), np.nan)
-    for i in range(len(v)):
-        w = v[max(0, i - window + 1): i + 1]
-        w = w[np.isfinite(w)]
-        out[i] = w.mean() if len(w) else np.nan
-    return out
+from epg.report.curves import moving_mean  # noqa: E402
 
 
 def plot_baseline_curves(history: list[dict], png: str | Path, title: str, window: int = 50) -> None:
@@ -30,7 +23,7 @@ def plot_baseline_curves(history: list[dict], png: str | Path, title: str, windo
                                      ("push", ax_p, "reward", "push reward")):
             idx = np.array([i for i, h in enumerate(history) if h["kind"] == kind], int)
             if len(idx):
-                ax.plot(step[idx], _moving(np.array([history[i][key] for i in idx], float), window), label=label)
+                ax.plot(step[idx], moving_mean([history[i][key] for i in idx], window), label=label)
             ax.plot(step, [h["epsilon"] for h in history], "k:", label="epsilon")
             ax.set_xlabel("action")
             ax.legend(fontsize=7)

@@ -1,4 +1,5 @@
-"""Pictures of training: learning curves from a stage's curve.csv, CriticNet's reliability diagram."""
+"""Pictures of training: learning curves from a stage's curve.csv, CriticNet's reliability diagram; the moving mean
+that the step-2 and baseline curves smooth with."""
 
 from __future__ import annotations
 
@@ -6,9 +7,22 @@ import csv
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
+
+def moving_mean(values, window: int) -> np.ndarray:
+    """Trailing mean of the last ``window`` values at each index (fewer at the start), NaNs left out; NaN where the
+    window holds no finite value."""
+    v = np.asarray(values, dtype=float)
+    out = np.full(len(v), np.nan)
+    for i in range(len(v)):
+        w = v[max(0, i - window + 1): i + 1]
+        w = w[np.isfinite(w)]
+        out[i] = w.mean() if len(w) else np.nan
+    return out
 
 
 def plot_curves(curve_csv: str | Path, png: str | Path, title: str, val_loss_key: str) -> None:

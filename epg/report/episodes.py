@@ -34,35 +34,39 @@ def episode_picture(space: ActionSpace, height_m: np.ndarray, labels: np.ndarray
     return img
 
 
-def episode_pair(space: ActionSpace, start: tuple, pushes: list[tuple[float, float, float]], end: tuple,
-                 grasp: tuple[float, float, float] | None, success: bool, push_distance_m: float,
-                 title: str) -> np.ndarray:
-    """Before (the target highlighted, the numbered pushes) and after (the grasp rectangle with its fingers,
-    green when it lifted the target), side by side. ``start``/``end``: (height, labels, target id)."""
-    from types import SimpleNamespace
-
+def before_after(space: ActionSpace, start: tuple, pushes: list[tuple[float, float, float]], end: tuple, grasp,
+                 success: bool, push_distance_m: float, before_title: str, after_title: str) -> np.ndarray:
+    """Before (the target highlighted, the numbered pushes) and after (the grasp rectangle with its fingers, green
+    when it succeeds), side by side. ``start``/``end``: (height, labels, target id); ``grasp``: anything with
+    ``x``, ``y``, ``theta``, or None."""
     height, labels, target = start
-    before = episode_picture(space, height, labels, target, pushes, push_distance_m,
-                             title=f"{title}: {len(pushes)} push{'es' if len(pushes) != 1 else ''}")
+    before = episode_picture(space, height, labels, target, pushes, push_distance_m, title=before_title)
     height_after, labels_after, target_after = end
-    g = SimpleNamespace(x=grasp[0], y=grasp[1], theta=grasp[2]) if grasp is not None else None
-    outcome = "target lost" if grasp is None else "grasp " + ("succeeds" if success else "fails")
-    after = episode_picture(space, height_after, labels_after, target_after, [], push_distance_m, g, success,
-                            title=outcome)
+    after = episode_picture(space, height_after, labels_after, target_after, [], push_distance_m, grasp, success,
+                            title=after_title)
     return np.concatenate([before, np.full((before.shape[0], 6, 3), 255, np.uint8), after], axis=1)
 
 
+def episode_pair(space: ActionSpace, start: tuple, pushes: list[tuple[float, float, float]], end: tuple,
+                 grasp: tuple[float, float, float] | None, success: bool, push_distance_m: float,
+                 title: str) -> np.ndarray:
+    """An evaluation episode (``before_after``): ``grasp`` is the tried grasp's (x, y, theta), None when the target
+    was lost; ``success``: it lifted the target."""
+    from types import SimpleNamespace
+
+    g = SimpleNamespace(x=grasp[0], y=grasp[1], theta=grasp[2]) if grasp is not None else None
+    outcome = "target lost" if grasp is None else "grasp " + ("succeeds" if success else "fails")
+    return before_after(space, start, pushes, end, g, success, push_distance_m,
+                        f"{title}: {len(pushes)} push{'es' if len(pushes) != 1 else ''}", outcome)
+
+
 def bandit_episode_pair(space: ActionSpace, ep, push_distance_m: float, title: str) -> np.ndarray:
-    """A bandit episode (``epg.policy.episodes.Episode``): before (with the numbered pushes) and after (with the
-    final imagined grasp), side by side."""
-    height, labels, target = ep.start
+    """A bandit episode (``epg.policy.episodes.Episode``, ``before_after``): the rewards of its pushes, and the final
+    imagined grasp."""
     choices = [(c.x, c.y, c.theta) for c, *_ in ep.history]
     rewards = ", ".join(f"{r:.2f}" for _, r, *_ in ep.history)
-    before = episode_picture(space, height, labels, target, choices, push_distance_m,
-                             title=f"{title}: rewards {rewards}")
     _, _, after, height_after = ep.history[-1]
     outcome = "target out of view" if not ep.target else \
         "imagined grasp " + ("succeeds" if after.success else "fails")
-    after_img = episode_picture(space, height_after, ep.labels, ep.target, [], push_distance_m, after.choice,
-                                after.success, title=f"after: {outcome}")
-    return np.concatenate([before, np.full((before.shape[0], 6, 3), 255, np.uint8), after_img], axis=1)
+    return before_after(space, ep.start, choices, (height_after, ep.labels, ep.target), after.choice, after.success,
+                        push_distance_m, f"{title}: rewards {rewards}", f"after: {outcome}")

@@ -9,6 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from epg.report.curves import moving_mean  # noqa: E402
+
 
 def plot_push_curves(history: list[dict], png: str | Path, window: int = 50) -> None:
     """Step 2: reward, imagined success after the push, PushNet's Huber loss and CriticNet's MSE, moving averages
@@ -25,13 +27,7 @@ def plot_push_curves(history: list[dict], png: str | Path, window: int = 50) -> 
     steps = np.array([h["step"] for h in history])
 
     def smooth(key: str) -> np.ndarray:
-        v = np.array([h[key] for h in history], dtype=float)
-        out = np.full_like(v, np.nan)
-        for i in range(len(v)):
-            w = v[max(0, i - window + 1): i + 1]
-            w = w[np.isfinite(w)]
-            out[i] = w.mean() if len(w) else np.nan
-        return out
+        return moving_mean([h[key] for h in history], window)
 
     fig, (ax_r, ax_l) = plt.subplots(1, 2, figsize=(9, 3.2))
     ax_r.plot(steps, smooth("reward"), label=f"reward ({window}-step mean)")

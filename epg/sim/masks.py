@@ -74,4 +74,13 @@ def match_to_truth(pred: np.ndarray, truth: np.ndarray) -> dict[int, int]:
     return out
 
 
-MASK_SOURCES = {"sim": SimMasks, "depth_edges": DepthEdgeMasks}
+MASK_SOURCES = {"sim": SimMasks, "depth": DepthEdgeMasks}
+"""The mask sources by their setting's name (``push.masks``, ``evaluate.masks``)."""
+
+
+def mask_source(name: str) -> MaskSource:
+    """The mask source a setting names: "sim" (the simulator's exact masks) or "depth" (``DepthEdgeMasks``, the
+    depth-only segmenter with its default thresholds)."""
+    if name not in MASK_SOURCES:
+        raise ValueError(f"unknown mask source {name!r}; known: {', '.join(repr(k) for k in MASK_SOURCES)}")
+    return MASK_SOURCES[name]()

@@ -95,20 +95,38 @@ def scale_for_extents(extents_m) -> float:
 
 
 def mesh_vertices(path: str | Path) -> np.ndarray:
-    """(N, 3) vertices of an .obj or .stl (ASCII or binary) file, in the file's units."""
+    """(N, 3) vertices of an .obj or .stl (ASCII or binary) file, in the file's units.
+
+    A malformed file (a vertex without three numbers, a face with fewer than three corners or pointing at a vertex
+    the file does not have, an ASCII STL whose vertex lines do not come in threes, a binary STL cut short) or a mesh
+    without faces is a ValueError that names the file, the line and what is wrong."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".obj":
-        rows = [line.split()[1:4] for line in path.read_text(errors="replace").splitlines() if line.startswith("v ")]
-        verts = np.array(rows, dtype=float).reshape(-1, 3)
+        lines = path.read_text(errors="replace").splitlines()
+        verts = _vertex_rows(path, [(i, line) for i, line in enumerate(lines, 1) if line.startswith("v ")])
+        faces = [(i, line) for i, line in enumerate(lines, 1) if line.startswith("f ")]
+        if not faces:
+            raise ValueError(f"{path}: has no faces ('f' lines), only {len(verts)} vertices; an object needs a "
+                             f"solid mesh")
+        for i, line in faces:
+            _check_face(path, i, line.split()[1:], len(verts))
     elif suffix == ".stl":
         raw = path.read_bytes()
         if raw[:5].lower() == b"solid" and b"vertex" in raw[:2000]:
-            rows = [line.split()[1:4] for line in raw.decode(errors="replace").splitlines()
-                    if line.strip().startswith("vertex")]
-            verts = np.array(rows, dtype=float).reshape(-1, 3)
+            lines = raw.decode(errors="replace").splitlines()
+            verts = _vertex_rows(path, [(i, line) for i, line in enumerate(lines, 1)
+                                        if line.strip().startswith("vertex")])
+            if len(verts) % 3:
+                raise ValueError(f"{path}: has {len(verts)} vertex lines; an ASCII STL's facets have three each "
+                                 f"(one triangle per 'outer loop')")
         else:
+            if len(raw) < 84:
+                raise ValueError(f"{path}: is {len(raw)} bytes, shorter than a binary STL's 84 bytes of header "
+                                 f"and triangle count (and not an ASCII STL: no 'solid ... vertex')")
             n = int(np.frombuffer(raw[80:84], dtype="<u4")[0])
+            if n == 0:
+                raise ValueError(f"{path}: a binary STL with no triangles (faces); an object needs a solid mesh")
             if len(raw) < 84 + 50 * n:
                 raise ValueError(f"{path}: a binary STL of {n} triangles needs {84 + 50 * n} bytes, has {len(raw)}")
             tri = np.frombuffer(raw[84:84 + 50 * n], dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)),
@@ -119,6 +137,42 @@ def mesh_vertices(path: str | Path) -> np.ndarray:
     if len(verts) < 4:
         raise ValueError(f"{path}: has {len(verts)} vertices; an object needs a solid mesh")
     return verts
+
+
+def _vertex_rows(path: Path, lines: list[tuple[int, str]]) -> np.ndarray:
+    """(N, 3) floats from numbered vertex lines ("v x y z ..." or "vertex x y z"): the first three numbers after
+    the keyword; a line with fewer, or with something else than a number, is named."""
+    rows = []
+    for i, line in lines:
+        fields = line.split()[1:4]
+        if len(fields) < 3:
+            raise ValueError(f"{path}: line {i}: a vertex needs 3 coordinates (x y z), has {len(fields)}: "
+                             f"{line.strip()!r}")
+        rows.append(fields)
+    try:
+        return np.array(rows, dtype=float).reshape(-1, 3)
+    except ValueError:  # which line: numpy's message names neither
+        for (i, line), fields in zip(lines, rows, strict=True):
+            try:
+                np.array(fields, dtype=float)
+            except ValueError:
+                raise ValueError(f"{path}: line {i}: a vertex coordinate is not a number: {line.strip()!r}") from None
+        raise
+
+
+def _check_face(path: Path, i: int, corners: list[str], n_vertices: int) -> None:
+    """An OBJ face ("f a b c ...", each corner "v", "v/t", "v//n" or "v/t/n", 1-based or negative = from the end):
+    at least three corners, each an index of one of the file's vertices."""
+    if len(corners) < 3:
+        raise ValueError(f"{path}: line {i}: a face needs at least 3 vertices, has {len(corners)}")
+    for c in corners:
+        try:
+            k = int(c.split("/")[0])
+        except ValueError:
+            raise ValueError(f"{path}: line {i}: {c!r} is not a vertex index (a face corner is v, v/t, v//n or "
+                             f"v/t/n)") from None
+        if k == 0 or abs(k) > n_vertices:
+            raise ValueError(f"{path}: line {i}: the face refers to vertex {k}; the file has {n_vertices} vertices")
 
 
 def _urdf_mesh(urdf: Path) -> tuple[Path, float]:

@@ -168,17 +168,19 @@ def masks_per_observation(default: dict, reports: Path) -> float:
 
 def paper_counts(paper: dict, masks_per_obs: float) -> dict:
     from epg.evaluation.settings import EvalSettings
+    from epg.train.push_settings import PushSettings
+    from epg.train.settings import CriticTrainSettings, GraspTrainSettings
 
-    c, g, k = paper["collect"], paper["train_grasp"], paper["train_critic"]
+    c = section(paper, "collect", CollectSettings)
+    g = section(paper, "train_grasp", GraspTrainSettings)
+    k = section(paper, "train_critic", CriticTrainSettings)
     es = section(paper, "evaluate", EvalSettings)
-    scenes = int(c["n_scenes"])
-    obs = scenes * int(c["observations_per_scene"])
-    labels = obs * masks_per_obs * int(c["grasps_per_mask"])
-    val = float(g.get("val_fraction", 0.1))
-    return {"scenes": scenes, "labels": labels,
-            "graspnet_steps": int(g["epochs"]) * math.ceil(obs * (1 - val) / int(g["batch_size"])),
-            "criticnet_steps": int(k["epochs"]) * math.ceil(labels * (1 - val) / int(k["batch_size"])),
-            "push_steps": int(paper["push"]["steps"]), **eval_units(es)}
+    obs = c.n_scenes * c.observations_per_scene
+    labels = obs * masks_per_obs * c.grasps_per_mask
+    return {"scenes": c.n_scenes, "labels": labels,
+            "graspnet_steps": g.epochs * math.ceil(obs * (1 - g.val_fraction) / g.batch_size),
+            "criticnet_steps": k.epochs * math.ceil(labels * (1 - k.val_fraction) / k.batch_size),
+            "push_steps": section(paper, "push", PushSettings).steps, **eval_units(es)}
 
 
 def other_rows_training(paper: dict, reports: Path, push: dict) -> dict:

@@ -1,5 +1,6 @@
 """The grasp store: round trip, validation with clear errors, determinism, and resume after a real SIGKILL."""
 
+import json
 import os
 import signal
 import subprocess
@@ -106,7 +107,11 @@ def test_killed_collection_resumes_without_losing_or_repeating_a_scene(reference
     proc.wait()
     attrs = dict(zarr.open_group(str(path), mode="r").attrs)
     assert attrs["complete"] is False, "the run finished before it could be killed: make the test scene larger"
+    kept = attrs["committed"]
+    assert kept["scenes"] >= 1
     _collect(tmp_path, "killed")  # rerun: resumes
+    # it resumed at the killed run's commit (a rerun that threw the store away and started over says 0)
+    assert json.loads((tmp_path / "killed" / "metrics.json").read_text())["resumed_at_scene"] == kept["scenes"]
     a, b = zarr.open_group(str(reference), mode="r"), zarr.open_group(str(path), mode="r")
     assert b.attrs["committed"] == a.attrs["committed"]
     for name in ARRAYS:
@@ -191,3 +196,89 @@ def test_bad_settings_name_the_key(tmp_path):
     r = subprocess.run([sys.executable, "-m", "pipeline.collect", "--params", str(pfile), "--out",
                         str(tmp_path / "x.zarr"), "--no-mlflow"], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode != 0 and "unknown key(s) ['n_scene']" in r.stderr
+
+
+def _copy(reference, tmp_path, name):
+    import shutil
+
+    shutil.copytree(reference, tmp_path / f"{name}.zarr")
+    return tmp_path / f"{name}.zarr"
+
+
+def _resumed_at(tmp_path, name) -> int:
+    return json.loads((tmp_path / name / "metrics.json").read_text())["resumed_at_scene"]
+
+
+def test_a_store_of_other_settings_or_other_code_is_discarded_and_recollected(reference, tmp_path):
+    """The same settings resume; other settings, or the same settings written by other collection code (another
+    code_sha256 in the settings), throw the store away: the stage collects it again from scene 0."""
+    from epg.data.store import GraspStoreWriter
+    from pipeline.collect import code_fingerprint
+
+    ref = GraspStore(reference)
+    settings, names = dict(ref.settings), ref.object_names
+    assert settings["code_sha256"] == code_fingerprint()  # the stage fingerprints its code into the settings
+
+    same = GraspStoreWriter(_copy(reference, tmp_path, "same"), settings, 32, 0.0125, False, names)
+    assert same.resumed and same.committed == ref.committed
+    other = {**settings, "collect": {**settings["collect"], "grasps_per_mask": 5}}
+    fresh = GraspStoreWriter(_copy(reference, tmp_path, "other"), other, 32, 0.0125, False, names)
+    assert not fresh.resumed and fresh.committed == {"scenes": 0, "observations": 0, "grasps": 0}
+    assert fresh.root["grasp/label"].shape == (0,) and fresh.root.attrs["settings"] == other
+
+    other_code = _copy(reference, tmp_path, "code")
+    g = zarr.open_group(str(other_code), mode="r+")
+    old = {**settings, "code_sha256": "0" * 16}
+    g.attrs.update(settings=old, fingerprint=json.dumps(old, sort_keys=True))
+    _collect(tmp_path, "code")
+    assert _resumed_at(tmp_path, "code") == 0 and _tree_md5(other_code) == _tree_md5(reference)
+
+
+def test_a_store_url_that_cannot_be_opened_is_reported_and_never_deleted(reference, tmp_path, monkeypatch):
+    """A network or credentials error on a store URL must not delete the store; a local folder that is not a
+    readable store is started over."""
+    from epg.data.location import StoreLocation
+    from epg.data.store import GraspStoreWriter
+
+    opened = StoreLocation.open_group
+
+    def unreachable(self, mode):
+        if mode == "r+":
+            raise OSError("connection reset by peer")
+        return opened(self, mode)
+
+    monkeypatch.setattr(StoreLocation, "open_group", unreachable)
+    store = _copy(reference, tmp_path, "remote")
+    before = _tree_md5(store)
+    settings = dict(GraspStore(reference).settings)
+    with pytest.raises(StoreError, match="connection reset by peer.*nothing was deleted"):
+        GraspStoreWriter(store.resolve().as_uri(), settings, 32, 0.0125, False, GraspStore(reference).object_names)
+    assert _tree_md5(store) == before
+    local = GraspStoreWriter(store, settings, 32, 0.0125, False, GraspStore(reference).object_names)
+    assert not local.resumed and local.committed["scenes"] == 0  # a local path: started over
+
+
+def test_reader_rejects_another_kind_a_wrong_dtype_and_a_bad_index(reference, tmp_path):
+    bad = _copy(reference, tmp_path, "kind")
+    zarr.open_group(str(bad), mode="r+").attrs["kind"] = "some-other-store"
+    with pytest.raises(StoreError, match="not an EPG grasp store.*some-other-store"):
+        GraspStore(bad)
+
+    bad = _copy(reference, tmp_path, "dtype")
+    g = zarr.open_group(str(bad), mode="r+")
+    label = g["grasp/label"][:]
+    g.create_array("grasp/label", shape=label.shape, dtype="int32", overwrite=True)[:] = label
+    with pytest.raises(StoreError, match="grasp/label has dtype int32, expected uint8"):
+        GraspStore(bad)
+
+    bad = _copy(reference, tmp_path, "index")
+    g = zarr.open_group(str(bad), mode="r+")
+    obs = g["grasp/obs"][:]
+    obs[-1] = g.attrs["committed"]["observations"]  # one past the last observation
+    g["grasp/obs"][:] = obs
+    with pytest.raises(StoreError, match="grasp/obs points outside obs"):
+        GraspStore(bad)
+    obs[-1] = -1
+    g["grasp/obs"][:] = obs
+    with pytest.raises(StoreError, match="grasp/obs points outside obs"):
+        GraspStore(bad)

@@ -100,6 +100,10 @@ class RankedGrasps:
     def score(self, height, labels, target, choice):
         return self.s
 
+    def scene_grasp_map(self, height, labels):
+        # the same values as ``propose``'s: 1 - id / 100 on each mask (clearing ranks the masks by them)
+        return np.where(labels > 0, 1.0 - labels / 100, -np.inf)[None]
+
 
 class FlatQ(torch.nn.Module):
     """A PushNet whose every push has the same value (the rule takes its first candidate)."""

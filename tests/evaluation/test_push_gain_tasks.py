@@ -57,9 +57,37 @@ def test_the_check_is_the_same_on_every_executor_and_as_the_sequential_one(tiny_
 
 
 def test_without_pushes_only_the_reference_is_counted(tiny_checkpoints):
-    summary, pictures = run_check(_setup(tiny_checkpoints, pushers=()), 2, workers=1)
-    assert summary["targets"] == 2 and summary["none"]["successes"] == 0 and "pushnet" not in summary
-    assert pictures == []
+    """The reference "none" has 0 successes because of which targets are taken: exactly the visible objects whose
+    first imagined grasp fails, checked here on fresh drops of the scene with the Grasp Imagination Module alone."""
+    from epg.models.checkpoint import load_checkpoint
+    from epg.policy.grasp_module import EPGGraspModule
+    from epg.policy.imagination import GraspImagination
+    from epg.sim.env import PushGraspSim
+
+    setup = _setup(tiny_checkpoints, pushers=())
+    summary, pictures = run_check(setup, 2, workers=1)
+    assert summary["targets"] == len(summary["episodes"]) == 2 and pictures == []
+    assert "pushnet" not in summary and "random" not in summary and summary["none"]["pushes"] == 0
+    graspnet, criticnet = (load_checkpoint(tiny_checkpoints[name])[0] for name in ("graspnet", "criticnet"))
+    taken = {(e["scene"], e["object"]): e["before"] for e in summary["episodes"]}
+    last = max(taken)
+    with PushGraspSim(SIM) as sim:
+        grasp = EPGGraspModule(graspnet, criticnet, sim.space, 16)
+        criticnet.train()  # as the check's workers
+        for scene in range(last[0] + 1):
+            n = (4, 5)[scene % 2]
+            sim.reset_scene(n, seed=setup.seed + scene, split="test")
+            for obj in sorted(sim.objects):
+                if (scene, obj) > last:
+                    break
+                sim.reset_scene(n, seed=setup.seed + scene, split="test")  # each target on a fresh drop
+                obs = sim.observe()
+                visible = (obs.label == obj).any()
+                g = GraspImagination(sim, grasp).imagine(obj, obs) if visible else None
+                assert ((scene, obj) in taken) == (visible and not g.success), (scene, obj)
+                if (scene, obj) in taken:
+                    assert g.score == pytest.approx(taken[scene, obj], abs=1e-6)
+    assert summary["none"]["successes"] == 0
 
 
 def test_bad_push_workers_are_named():

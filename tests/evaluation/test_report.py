@@ -21,12 +21,16 @@ def test_table_one_lays_out_the_papers_rows_and_ours_with_intervals():
 
 
 def test_table_two_shows_without_and_with_pushes():
+    # GSR = successes / grasps and DR = removed / objects differ here (a swap of the two shows), and the object
+    # pushed off the table stays in DR's denominator
     rows = [{"config": c, "key": 10, "objects": 10, "removed": r, "grasps": g, "successes": r, "pushes": p,
-             "fallen": 0, "actions": g + p, "end": "cleared"} for c, r, g, p in (("epg_no_push", 6, 10, 0),
-                                                                                  ("epg", 9, 10, 4))]
+             "fallen": f, "actions": g + p, "end": "cleared"} for c, r, g, p, f in (("epg_no_push", 6, 8, 0, 0),
+                                                                                     ("epg", 9, 11, 4, 1))]
     text = table_two({"summary": summarize("clearing", rows)}, [10])
     assert "| paper: Ours (EPG) | 83.0 / 97.5 | 69.2 / 93.9 |" in text
-    assert "| **ours: EPG (exact masks)** | 60.0 [31, 83] / 90.0 [60, 98] | 60.0 [31, 83] / 90.0 [60, 98] |" in text
+    ours = next(line for line in text.splitlines() if line.startswith("| **ours: EPG"))
+    # GSR without / with: 6/8, 9/11; DR without / with: 6/10, 9/10
+    assert ours.split(" | ")[1:] == ["75.0 [41, 93] / 81.8 [52, 95]", "60.0 [31, 83] / 90.0 [60, 98] |"]
 
 
 def test_table_three_counts_iterations_per_case(tmp_path):

@@ -65,14 +65,26 @@ def test_goal_round_takes_every_mask_as_target_and_counts_actions(tiny_checkpoin
     assert s["epg"]["4"]["gsr"]["count"] == sum(e["success"] for e in with_push)
 
 
-def test_clearing_counts_are_consistent(tiny_checkpoints):
+def test_clearing_counts_agree_with_the_end_reason(tiny_checkpoints):
+    """In the simulator, with the nets: each episode's counts are those its end reason implies (each end condition
+    on a scene built to trigger it: tests/evaluation/test_clearing.py)."""
     es = _settings()
+    limit = es.clearing_actions_per_object * 4
     models = Models(tiny_checkpoints["graspnet"], tiny_checkpoints["criticnet"], tiny_checkpoints["pushnet"], 16)
-    for r in run_units(task_units("clearing", _configs(), es), SIM, models, es):
-        assert r["successes"] <= r["grasps"] and r["removed"] <= 4
-        assert r["actions"] == r["grasps"] + r["pushes"] <= es.clearing_actions_per_object * 4
-        assert r["removed"] + r["fallen"] + r["left"] == 4
-        assert r["end"] in ("cleared", "failures", "action limit", "nothing visible", "only failed masks left")
+    for r, config in zip(run_units(task_units("clearing", _configs(), es), SIM, models, es), _configs(), strict=True):
+        assert r["removed"] == r["successes"] <= r["grasps"]  # a successful grasp removes one object
+        assert r["removed"] + r["fallen"] + r["left"] == 4 and r["actions"] == r["grasps"] + r["pushes"]
+        # tau 1: never a grasp before push.max pushes since the last one (none without PushNet)
+        assert r["pushes"] <= config.max_pushes * (r["grasps"] + 1)
+        assert (r["end"] == "cleared") == (r["left"] == 0)
+        if r["end"] == "action limit":
+            assert r["actions"] == limit
+        elif r["end"] == "failures":
+            assert r["grasps"] - r["successes"] >= es.clearing_max_failures and r["actions"] < limit
+        else:
+            assert r["end"] in ("cleared", "nothing visible", "only failed masks left") and r["actions"] <= limit
+        if config.max_pushes:  # these untrained nets at tau 1 push twice before each grasp, to the limit
+            assert r["end"] == "action limit" and r["pushes"] == 6 and r["grasps"] == 2
 
 
 def test_an_evaluation_on_a_folder_of_own_objects(tiny_checkpoints, tmp_path):
@@ -163,12 +175,28 @@ def test_the_decision_rule(tiny_checkpoints):
     assert rule(0.3).decide(h, lab, 1, exclude={d.push.index}).push.index != d.push.index
 
 
+def test_the_rule_grasps_at_a_score_equal_to_tau(tiny_checkpoints):
+    """"grasp if the score is at least tau" (epg.policy.decision): at score == tau it grasps, just below it pushes."""
+    from epg.models.checkpoint import load_checkpoint
+
+    pushnet = load_checkpoint(tiny_checkpoints["pushnet"])[0]
+    space, h, lab = SIM.action_space, *_scene()
+    for tau in (0.8, 0.5, 1.0):
+        at = PushGraspPolicy(FixedGrasp(tau), pushnet, space, 0.1, tau, 2).decide(h, lab, 1)
+        assert (at.kind, at.reason, at.score) == ("grasp", "score >= tau", tau)
+        below = PushGraspPolicy(FixedGrasp(np.nextafter(tau, 0.0)), pushnet, space, 0.1, tau, 2).decide(h, lab, 1)
+        assert (below.kind, below.reason) == ("push", "score < tau")
+    at_zero = PushGraspPolicy(FixedGrasp(0.0), pushnet, space, 0.1, 0.0, 2).decide(h, lab, 1)
+    assert at_zero.kind == "grasp" and at_zero.reason == "score >= tau"
+
+
 def test_bad_evaluation_settings_say_which_key():
     with pytest.raises(ValueError, match="evaluate.masks"):
         EvalSettings(masks=("sam2",)).validate()
     with pytest.raises(ValueError, match="evaluate.objects"):
         EvalSettings(objects="/no/such/folder").validate()
-    assert EvalSettings().rounds(10) == 30 and EvalSettings().rounds(25) == 12
+    paper = EvalSettings(targets_per_seed=300)  # the paper's protocol
+    assert paper.rounds(10) == 30 and paper.rounds(25) == 12 and EvalSettings().rounds(10) == 5
 
 
 def test_negative_keys_are_named():
@@ -190,8 +218,10 @@ def test_every_other_row_runs_through_the_same_loop_and_does_not_depend_on_the_w
     small = QNetSettings(stem_width=4, growth=4, layers_per_block=(1,), head_width=4)
     xu = BaselineNets("xu2021", True, small).save(tmp_path / "xu.pt")
     wang = BaselineNets("wang2022", False, small).save(tmp_path / "wang.pt")
-    baselines = (("xu2021", str(xu)), ("wang2022", str(wang)), ("pushnet_wang_grasp", tiny_checkpoints["pushnet"]))
-    models = Models(tiny_checkpoints["graspnet"], tiny_checkpoints["criticnet"], None, 16, baselines)
+    baselines = (("xu2021", str(xu)), ("wang2022", str(wang)))
+    # the pushnet stands for the one our bandit trains against Wang's grasp (the "wang_grasp_epg_push" row)
+    models = Models(tiny_checkpoints["graspnet"], tiny_checkpoints["criticnet"], tiny_checkpoints["pushnet"], 16,
+                    baselines)
     # threshold 1 (no untrained Q reaches it): the rows push to the limit, so their push nets act too
     configs = [Config(m, "sim", 2, 1.0, 0.12, m) for m in ("xu2021", "wang2022", "wang_grasp_epg_push",
                                                             "epg_grasp_wang_push")]

@@ -1,0 +1,86 @@
+"""dvc.yaml is generated from the methods registry, with each stage's code deps its import closure."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import yaml
+
+import epg.methods.epg as epg_family
+from epg.methods import all_rows, find
+from epg.tools import pipeline_yaml
+from epg.tools.closure import ROOT, import_closure
+
+
+def _stages(text: str) -> dict:
+    return yaml.safe_load(text)["stages"]
+
+
+def test_committed_files_are_what_the_generator_writes():
+    for path, text in pipeline_yaml.targets().items():
+        assert path.read_text() == text, f"{path.name} is stale: run epg-pipeline-yaml"
+
+
+def test_closure_follows_imports_inside_functions_and_through_packages():
+    files = import_closure(["pipeline.train_grasp"])
+    assert "epg/data/location.py" in files  # imported by epg/data/store.py (missing from the hand-kept dvc.yaml)
+    assert "pipeline/common.py" in files and "pipeline/train_grasp.py" in files
+    assert not any(f.startswith("epg/baselines/") for f in files)
+
+
+def test_epg_stages_do_not_depend_on_baseline_code():
+    stages = _stages(pipeline_yaml.dvc_yaml())
+    for name in ("collect", "train_grasp", "train_critic", "train_push", "evaluate_goal", "evaluate_clearing",
+                 "evaluate_constrained", "train_grasp_twin", "evaluate_goal_epg_non_equi"):
+        assert not [d for d in stages[name]["deps"] if d.startswith("epg/baselines") or "methods/baselines" in d], name
+    assert "epg/baselines/factory.py" in stages["evaluate_goal_xu2021"]["deps"]
+    assert "epg/methods/baselines.py" in stages["evaluate_goal_xu2021"]["deps"]
+
+
+def test_every_module_a_row_loads_at_run_time_is_a_dep_of_its_stage():
+    """What the evaluation imports by name (families, policy builder, loaders) is in the stage's deps: checked by
+    importing exactly that in a fresh interpreter and listing the project modules it loaded."""
+    stages = _stages(pipeline_yaml.dvc_yaml())
+    seen = set()  # rows with the same builder and loaders import the same: one interpreter each
+    for row in all_rows().values():
+        what = (row.policy, tuple(n.loader for n in row.nets), row.threshold_settings,
+                pipeline_yaml.family_of(row.name))
+        if what in seen:
+            continue
+        seen.add(what)
+        code = ("import sys, json, pipeline.evaluate as ev; from epg.methods import find, resolve; "
+                f"r = find({row.name!r}); resolve(r.policy); [resolve(n.loader) for n in r.nets]; "
+                "resolve(r.threshold_settings); "
+                "print(json.dumps(sorted(m.__file__ for n, m in sys.modules.items() "
+                "if n.split('.')[0] in ('epg', 'pipeline') and getattr(m, '__file__', None))))")
+        out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+        loaded = {Path(f).resolve().relative_to(ROOT).as_posix() for f in json.loads(out.stdout)}
+        # an __init__.py with nothing but a docstring is not a dep (the closure leaves those out)
+        loaded = {f for f in loaded if not f.endswith("__init__.py")
+                  or f in import_closure([f.removesuffix("/__init__.py").replace("/", ".")])}
+        for task in row.tasks:
+            stage = pipeline_yaml.evaluation_stage(row, task).name
+            missing = loaded - set(stages[stage]["deps"])
+            assert not missing, (stage, sorted(missing))
+
+
+def test_a_new_row_is_one_registry_entry(monkeypatch):
+    mine = replace(find("epg"), name="my_method", label="My method", order=99, tasks=("goal",),
+                   paper_table_i={}, paper_table_ii={}, paper_table_iii=(), mask_variants=False)
+    monkeypatch.setitem(epg_family.ROWS, "my_method", mine)
+    stages = _stages(pipeline_yaml.dvc_yaml())
+    st = stages["evaluate_goal_my_method"]
+    assert "--method my_method" in st["cmd"] and "reports/evaluate/my_method/goal" in st["cmd"]
+    assert "data/models/pushnet.pt" in st["deps"] and "pipeline/evaluate.py" in st["deps"]
+    assert "reports/evaluate/my_method/goal/results.json" in stages["report"]["deps"]
+    assert "evaluate_clearing_my_method" not in stages
+
+
+def test_keys_expand_to_the_settings_fields():
+    stages = _stages(pipeline_yaml.dvc_yaml())
+    push = [p for p in stages["train_push"]["params"] if isinstance(p, str) and p.startswith("push.")]
+    assert "push.steps" in push and "push.tau" not in push and "push.workers" not in push
