@@ -1775,9 +1775,7 @@ stages:
       - epg/policy/pushing.py
       - epg/report/curves.py
       - epg/report/evaluation.py
-      - epg/sim/actions.py
       - epg/sim/camera.py
-      - epg/sim/footprint.py
       - epg/tracking.py
       - epg/train/fit.py
       - pipeline/common.py

@@ -38,10 +38,9 @@ from epg.action_space import ActionSpace
 from epg.baselines.nets import BaselineNets
 from epg.baselines.network import GoalQNet
 from epg.baselines.settings import BaselineSettings
-from epg.policy.episodes import mask_of
+from epg.policy.episodes import STILL_OBJECT_M, mask_of  # as in step 2's episodes
 from epg.policy.grasping import best_grasp_in_mask
 from epg.policy.pushing import push_candidates
-from epg.sim.actions import STILL_OBJECT_M  # as in step 2's episodes
 
 MIN_MASK_PX = 10  # goals are masks of at least this many pixels (as in collection)
 

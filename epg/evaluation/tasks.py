@@ -38,9 +38,8 @@ import numpy as np
 from epg.evaluation.settings import EvalSettings
 from epg.execution import ExecutorSettings, run_ordered
 from epg.policy.decision import PushGraspPolicy
-from epg.policy.episodes import mask_of
+from epg.policy.episodes import STILL_HEIGHT_M, mask_of
 from epg.policy.imagination import _sim_label_under
-from epg.sim.actions import STILL_HEIGHT_M
 from epg.sim.masks import mask_source
 
 TABLE_SCENES_SEED = 424242  # the evaluation tables' scenes (goal, clearing): never training seeds (collection: 0-based

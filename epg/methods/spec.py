@@ -43,7 +43,7 @@ class Row:
 
     name: str
     label: str  # in the report and on pictures
-    paper_label: str  # the paper's name for it (None-free: "" when the paper has no such row)
+    paper_label: str  # the paper's name for it
     order: int  # position in the report's tables (the paper's order)
     tasks: tuple[str, ...]  # evaluated on these of goal, clearing, constrained
     nets: tuple[Net, ...]
@@ -56,7 +56,7 @@ class Row:
     paper_table_i: dict = field(default_factory=dict)  # {objects: (GSR %, ME %)}
     paper_table_ii: dict = field(default_factory=dict)  # {objects: ((GSR without, with), (DR without, with))}
     paper_table_iii: tuple[int, ...] = ()  # successes of 10 per case 1-8 (real robot in the paper)
-    trained_by: tuple[str, ...] = ()  # the DVC stages that train its nets (report: training notes and times)
+    trained_by: tuple[str, ...] = ()  # the DVC stages that train its nets (named in a missing checkpoint's error)
     config_method: str = ""  # the ``Config.method`` of its configurations (default: its name): whose policy runs
 
     @property

@@ -25,10 +25,12 @@ import numpy as np
 
 from epg.policy.imagination import GraspImagination, ImaginedGrasp, push_reward
 from epg.policy.pushing import PushChoice
-from epg.sim.actions import STILL_OBJECT_M
 from epg.sim.camera import Observation
 
 NO_GRASP = ImaginedGrasp(None, 0.0, False, 0)
+# Did an action change the scene? Two tests, one threshold each (the bandit, the baselines' training, evaluation):
+STILL_OBJECT_M = 0.001  # a push after which no object's centre moved this much (PushResult.moved_m) moved nothing
+STILL_HEIGHT_M = 0.002  # an action after which no height-map pixel changed by this much left the scene as it was
 
 
 @dataclass

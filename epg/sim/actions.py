@@ -21,9 +21,6 @@ CLEARANCE_M = 0.002  # how far above the tallest point under a finger its tip mu
 CLOSE_MAX_STEPS = 40
 LIFT_STEPS = 30  # 0.10 m in 0.125 s
 HOLD_STEPS = 6  # 25 ms; 10 gave the same label on 99.8 % of 800 trials, at 20 % more time
-# Did an action change the scene? Two tests, one threshold each:
-STILL_OBJECT_M = 0.001  # a push after which no object's centre moved this much (PushResult.moved_m) moved nothing
-STILL_HEIGHT_M = 0.002  # an action after which no height-map pixel changed by this much left the scene as it was
 
 
 @dataclass

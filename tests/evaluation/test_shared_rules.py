@@ -91,11 +91,10 @@ def test_the_stillness_thresholds_and_scene_seeds_have_one_definition_each():
     import epg.evaluation.push_gain_tasks as push_gain_tasks
     import epg.evaluation.tasks as tasks
     import epg.policy.episodes as episodes
-    from epg.sim import actions
 
-    assert (actions.STILL_OBJECT_M, actions.STILL_HEIGHT_M) == (0.001, 0.002)  # the values the results used
-    assert episodes.STILL_OBJECT_M is baseline_train.STILL_OBJECT_M is actions.STILL_OBJECT_M
-    assert tasks.unchanged.__defaults__ == (actions.STILL_HEIGHT_M,)
+    assert (episodes.STILL_OBJECT_M, episodes.STILL_HEIGHT_M) == (0.001, 0.002)  # the values the results used
+    assert baseline_train.STILL_OBJECT_M is episodes.STILL_OBJECT_M
+    assert tasks.unchanged.__defaults__ == (episodes.STILL_HEIGHT_M,)
     for module in (episodes, baseline_train, tasks):
         assert not hasattr(module, "STILL_M")
     assert (tasks.TABLE_SCENES_SEED, push_gain.PUSH_GAIN_SCENES_SEED) == (424242, 515151)
