@@ -10,7 +10,6 @@ stages:
       - epg/data/collect.py
       - epg/data/location.py
       - epg/data/store.py
-      - epg/devices.py
       - epg/execution.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
@@ -24,7 +23,6 @@ stages:
       - epg/models/pushnet.py
       - epg/models/twins.py
       - epg/models/unet.py
-      - epg/report/curves.py
       - epg/report/data_report.py
       - epg/report/draw.py
       - epg/settings.py
@@ -37,13 +35,21 @@ stages:
       - epg/sim/objects.py
       - epg/tools/closure.py
       - epg/tracking.py
-      - epg/train/fit.py
       - pipeline/collect.py
       - pipeline/common.py
       - pipeline/params.py
     params:
       - sim
-      - collect
+      - collect.n_scenes
+      - collect.min_objects
+      - collect.max_objects
+      - collect.grasps_per_mask
+      - collect.center_jitter_m
+      - collect.observations_per_scene
+      - collect.split
+      - collect.rgb
+      - collect.seed
+      - collect.min_mask_px
     outs:
       - data/grasps.zarr:
           persist: true
@@ -96,10 +102,12 @@ stages:
       - epg/train/metrics.py
       - epg/train/modules.py
       - epg/train/sampling.py
+      - epg/train/seeding.py
       - epg/train/settings.py
       - pipeline/common.py
       - pipeline/params.py
       - pipeline/train_grasp.py
+      - pipeline/training.py
     params:
       - sim
       - model
@@ -148,10 +156,12 @@ stages:
       - epg/train/metrics.py
       - epg/train/modules.py
       - epg/train/sampling.py
+      - epg/train/seeding.py
       - epg/train/settings.py
       - pipeline/common.py
       - pipeline/params.py
       - pipeline/train_critic.py
+      - pipeline/training.py
     params:
       - sim.image_size
       - model
@@ -215,10 +225,10 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_learner.py
       - epg/train/push_settings.py
       - epg/train/push_train.py
+      - epg/train/seeding.py
       - epg/train/settings.py
       - pipeline/common.py
       - pipeline/params.py
@@ -305,10 +315,12 @@ stages:
       - epg/train/metrics.py
       - epg/train/modules.py
       - epg/train/sampling.py
+      - epg/train/seeding.py
       - epg/train/settings.py
       - pipeline/common.py
       - pipeline/params.py
       - pipeline/train_grasp.py
+      - pipeline/training.py
       - pipeline/variant.py
     params:
       - sim
@@ -360,10 +372,12 @@ stages:
       - epg/train/metrics.py
       - epg/train/modules.py
       - epg/train/sampling.py
+      - epg/train/seeding.py
       - epg/train/settings.py
       - pipeline/common.py
       - pipeline/params.py
       - pipeline/train_critic.py
+      - pipeline/training.py
       - pipeline/variant.py
     params:
       - sim.image_size
@@ -430,10 +444,10 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_learner.py
       - epg/train/push_settings.py
       - epg/train/push_train.py
+      - epg/train/seeding.py
       - epg/train/settings.py
       - pipeline/common.py
       - pipeline/params.py
@@ -523,8 +537,8 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_settings.py
+      - epg/train/seeding.py
       - pipeline/common.py
       - pipeline/params.py
       - pipeline/train_baseline.py
@@ -601,8 +615,8 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_settings.py
+      - epg/train/seeding.py
       - pipeline/common.py
       - pipeline/params.py
       - pipeline/train_baseline.py
@@ -686,10 +700,10 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_learner.py
       - epg/train/push_settings.py
       - epg/train/push_train.py
+      - epg/train/seeding.py
       - epg/train/settings.py
       - pipeline/common.py
       - pipeline/params.py
@@ -763,7 +777,6 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
-      - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -777,7 +790,6 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_settings.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -843,7 +855,6 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
-      - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -857,7 +868,6 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_settings.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -876,6 +886,7 @@ stages:
       - evaluate.objects
       - evaluate.clearing_max_failures
       - evaluate.clearing_actions_per_object
+      - evaluate.pictures
       - evaluate.seed
     outs:
       - reports/evaluate/clearing/results.json:
@@ -924,7 +935,6 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
-      - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -938,7 +948,6 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_settings.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -1005,7 +1014,6 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
-      - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1019,7 +1027,6 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_settings.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -1090,7 +1097,6 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
-      - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1104,7 +1110,6 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_settings.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -1123,6 +1128,7 @@ stages:
       - evaluate.objects
       - evaluate.clearing_max_failures
       - evaluate.clearing_actions_per_object
+      - evaluate.pictures
       - evaluate.seed
       - baselines.grasp_q_threshold
     outs:
@@ -1176,7 +1182,6 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
-      - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1190,7 +1195,6 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_settings.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -1258,7 +1262,6 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
-      - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1272,7 +1275,6 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_settings.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -1343,7 +1345,6 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
-      - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1357,7 +1358,6 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_settings.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -1376,6 +1376,7 @@ stages:
       - evaluate.objects
       - evaluate.clearing_max_failures
       - evaluate.clearing_actions_per_object
+      - evaluate.pictures
       - evaluate.seed
       - baselines.grasp_q_threshold
     outs:
@@ -1429,7 +1430,6 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
-      - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1443,7 +1443,6 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_settings.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -1512,7 +1511,6 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
-      - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1526,7 +1524,6 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_settings.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -1598,7 +1595,6 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
-      - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1612,7 +1608,6 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_settings.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -1678,7 +1673,6 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
-      - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1692,7 +1686,6 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
-      - epg/train/fit.py
       - epg/train/push_settings.py
       - epg/train/settings.py
       - pipeline/common.py
@@ -1773,11 +1766,9 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
-      - epg/report/curves.py
       - epg/report/evaluation.py
       - epg/sim/camera.py
       - epg/tracking.py
-      - epg/train/fit.py
       - pipeline/common.py
       - pipeline/report.py
     outs:

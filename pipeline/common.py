@@ -1,12 +1,11 @@
-"""What every stage script shares: its command line, its MLflow run, writing its metrics, and the training block
-of the step-1 stages."""
+"""What every stage script shares: its command line, its MLflow run and writing its metrics (the step-1 stages'
+training block is in ``pipeline/training.py``)."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 
@@ -49,38 +48,3 @@ def finish(stage: str, run, metrics: dict, reports: str | Path, settings: dict |
             mlflow.log_artifact(str(a))
     print(f"[{stage}] " + ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}"
                                     for k, v in metrics.items()))
-
-
-@dataclass
-class Trained:
-    """What a training block hands back: the LightningModule, the MLflow run (or None) and the metrics so far,
-    which the stage may extend before they are written."""
-
-    module: object
-    run: object
-    metrics: dict
-
-
-@contextlib.contextmanager
-def training_run(stage: str, args, params: dict, settings: dict, train_settings, model_settings, make_module,
-                 data, metric_keys: tuple[str, ...]):
-    """Seed, build the net (``make_module()``), fit, and on leaving write metrics/settings and log the checkpoint.
-
-    Usage: ``with training_run(...) as t: t.metrics.update(...)``.
-    """
-    from epg.train.fit import fit, is_rank_zero, seed_everything
-
-    reports = Path(args.reports)
-    tags = {"profile": str(params.get("profile", "default"))}
-    with tracked(stage, settings, not args.no_mlflow and is_rank_zero(), tags) as run:
-        seed_everything(train_settings.seed)  # before the net is built: its initial weights are seeded too
-        module = make_module()
-        result = fit(module, data, train_settings, model_settings, Path(args.out), reports / "curve.csv",
-                     run.info.run_id if run else None)
-        last = result["history"][-1]
-        metrics = {k: last[k] for k in metric_keys}
-        metrics.update(train_wall_s=result["wall_s"], epochs_done=len(result["history"]),
-                       stopped_on_nan=result["stopped_on_nan"])
-        trained = Trained(module, run, metrics)
-        yield trained
-        finish(stage, run, trained.metrics, reports, settings, artifacts=(args.out,))

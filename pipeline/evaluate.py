@@ -80,9 +80,9 @@ def main(argv: list[str] | None = None) -> None:
     crop = section(params, "train_critic", CriticTrainSettings).crop_px
     paths = net_paths(row, args.net)
     loaders = {n.role: n.loader for n in row.nets}
-    epg_roles = ("graspnet", "criticnet", "pushnet")
-    models = Models(*(paths.get(r) for r in epg_roles), crop,
-                    tuple((r, p, loaders[r]) for r, p in paths.items() if r not in epg_roles))
+    # every net of the row by (role, path, its registry loader); Models' graspnet/criticnet/pushnet slots are for
+    # callers that load EPG's three checkpoints directly
+    models = Models(None, None, None, crop, tuple((r, p, loaders[r]) for r, p in paths.items()))
     configs = configs_for(args.task, es, ps, row, row_threshold(params, row))
     units = task_units(args.task, configs, es)
     ex = section(params, "executor", ExecutorSettings)

@@ -1,4 +1,4 @@
-"""DVC stage `train_baseline@<method>`: Xu et al. 2021 or Wang et al. 2022 trained in our simulator on our training
+"""DVC stages `train_baseline_<method>`: Xu et al. 2021 or Wang et al. 2022 trained in our simulator on our training
 objects (epg.baselines.train), with the baselines' budget of simulated actions."""
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from epg.report.baseline_curves import plot_baseline_curves
 from epg.sim.config import SimSettings
 from epg.sim.env import PushGraspSim
 from epg.sim.masks import SimMasks
-from epg.train.fit import seed_everything
 from epg.train.push_settings import PushSettings
+from epg.train.seeding import seed_everything
 from pipeline.common import finish, stage_parser, tracked
 from pipeline.params import load_params, section
 

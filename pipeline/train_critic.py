@@ -12,8 +12,9 @@ from epg.sim.config import SimSettings
 from epg.train.datamodule import GraspDataModule
 from epg.train.modules import CriticNetModule
 from epg.train.settings import CriticTrainSettings
-from pipeline.common import stage_parser, training_run, write_json
+from pipeline.common import stage_parser, write_json
 from pipeline.params import load_params, model_settings, section
+from pipeline.training import training_run
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -13,8 +13,9 @@ from epg.sim.config import SimSettings
 from epg.train.datamodule import GraspDataModule
 from epg.train.modules import GraspNetModule
 from epg.train.settings import GraspTrainSettings
-from pipeline.common import stage_parser, training_run
+from pipeline.common import stage_parser
 from pipeline.params import load_params, model_settings, section
+from pipeline.training import training_run
 
 
 def main(argv: list[str] | None = None) -> None:

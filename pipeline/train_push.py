@@ -27,10 +27,10 @@ from epg.report.push_curves import plot_push_curves
 from epg.sim.config import SimSettings
 from epg.sim.env import PushGraspSim
 from epg.sim.masks import mask_source
-from epg.train.fit import seed_everything
 from epg.train.push_learner import CriticFineTuner, PushLearner
 from epg.train.push_settings import PushSettings
 from epg.train.push_train import train_push
+from epg.train.seeding import seed_everything
 from epg.train.settings import CriticTrainSettings
 from pipeline.common import finish, stage_parser, tracked, write_json
 from pipeline.params import load_params, model_settings, section

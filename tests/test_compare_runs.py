@@ -1,4 +1,4 @@
-"""pipeline/compare_runs: run measures (times, rates, worker counts) are left out; results and data hashes are not."""
+"""epg/tools/compare_runs: run measures (times, rates, worker counts) are left out; results and data hashes are not."""
 
 from epg.tools.compare_runs import differences, flat_metrics, is_run_measure
 

@@ -58,7 +58,8 @@ class BaselineNets:
     def load(cls, path: str | Path) -> BaselineNets:
         path = Path(path)
         if not path.exists():
-            raise FileNotFoundError(f"{path}: no baseline checkpoint; run `dvc repro train_baseline` first")
+            raise FileNotFoundError(f"{path}: no baseline checkpoint; run `dvc repro train_baseline_<method>` "
+                                    f"(xu2021 or wang2022) first")
         ck = torch.load(path, map_location="cpu", weights_only=False)
         if not isinstance(ck, dict) or ck.get("format") != CHECKPOINT_FORMAT:
             raise ValueError(f"{path}: not a baseline checkpoint (format {CHECKPOINT_FORMAT!r}); EPG's nets load "

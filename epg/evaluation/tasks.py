@@ -79,7 +79,7 @@ class Models:
     criticnet: str | None
     pushnet: str | None
     critic_crop_px: int
-    # the row's other nets: (role, checkpoint path) or (role, path, "module:loader"); loader default: a baseline's
+    # the row's (other) nets: (role, checkpoint path) or (role, path, "module:loader"); default loader: a baseline's
     baselines: tuple[tuple[str, ...], ...] = ()
 
     def absolute(self) -> Models:

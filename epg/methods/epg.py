@@ -63,7 +63,7 @@ def _push(name: str, folder: str, reports: str, wrapper: tuple[str, ...] = (), c
 _TWIN = "Table I's non-equivariant row: {} with model.equivariant=false"
 STAGES = [
     Stage("collect", "pipeline.collect", ("--out", "data/grasps.zarr", "--report", "reports/collect"),
-          ("sim", "collect"), outs=("data/grasps.zarr",),
+          ("sim", Keys("collect", but=("workers", "commit_every"))), outs=("data/grasps.zarr",),
           reports=("reports/collect/README.md", "reports/collect/positive_rates.json", "reports/collect/pictures"),
           metrics=("reports/collect/metrics.json",), persist=("data/grasps.zarr",),
           comment="persists, so that a killed run resumes; the store does not depend on executor nor collect.workers"),

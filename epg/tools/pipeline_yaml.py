@@ -32,7 +32,7 @@ HEADER = """\
 EVAL_KEYS = {
     "goal": ("object_counts", "seeds", "targets_per_seed", "masks", "objects", "pictures", "seed"),
     "clearing": ("object_counts", "seeds", "targets_per_seed", "masks", "objects", "clearing_max_failures",
-                 "clearing_actions_per_object", "seed"),
+                 "clearing_actions_per_object", "pictures", "seed"),
     "constrained": ("masks", "constrained_cases", "constrained_iterations", "pictures"),
 }
 PLOTS = """\

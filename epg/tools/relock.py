@@ -17,8 +17,6 @@ import hashlib
 import re
 from pathlib import Path
 
-import yaml
-
 from epg.tools.closure import ROOT
 
 RENAMED = ((r"^train_baseline@(\w+)$", r"train_baseline_\1"), (r"^evaluate_rows_(\w+?)@(\w+)$", r"evaluate_\1_\2"))
@@ -49,9 +47,11 @@ def _param(params: dict, key: str):
 
 def relock(lock_path: Path = ROOT / "dvc.lock", dvc_yaml: Path = ROOT / "dvc.yaml",
            params_path: Path = ROOT / "params.yaml") -> dict:
-    old = yaml.safe_load(lock_path.read_text())["stages"]
-    pipeline = yaml.safe_load(dvc_yaml.read_text())["stages"]
-    params = yaml.safe_load(params_path.read_text())
+    from dvc.utils.serialize import load_yaml  # DVC's own YAML 1.2 reading (1e-05 is a number, as DVC sees it)
+
+    old = load_yaml(str(lock_path))["stages"]
+    pipeline = load_yaml(str(dvc_yaml))["stages"]
+    params = load_yaml(str(params_path))
     outs = {o["path"]: o for s in old.values() for o in s.get("outs", [])}
     new: dict = {}
     for name, st in pipeline.items():
@@ -68,8 +68,15 @@ def relock(lock_path: Path = ROOT / "dvc.lock", dvc_yaml: Path = ROOT / "dvc.yam
                 raise SystemExit(f"[relock] {name}: dep {d} is neither a file here nor a recorded output")
         entry = {"cmd": st["cmd"], "deps": sorted(deps, key=lambda d: d["path"])}
         if st.get("params"):
+            if not all(isinstance(p, str) for p in st["params"]):
+                raise SystemExit(f"[relock] {name}: only params of params.yaml by key are supported")
             entry["params"] = {"params.yaml": {k: _param(params, k) for k in sorted(st["params"])}}
-        entry["outs"] = old[before].get("outs", [])
+        declared = {next(iter(o)) if isinstance(o, dict) else o
+                    for key in ("outs", "metrics", "plots") for o in st.get(key, [])}
+        recorded = {o["path"] for o in old[before].get("outs", [])}
+        if declared != recorded:
+            raise SystemExit(f"[relock] {name}: its outputs changed ({sorted(declared ^ recorded)}): run the stage")
+        entry["outs"] = old[before]["outs"]
         new[name] = entry
     return {"schema": "2.0", "stages": new}
 
@@ -78,8 +85,10 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--lock", default=str(ROOT / "dvc.lock"))
     args = ap.parse_args(argv)
+    from dvc.utils.serialize import dump_yaml
+
     lock = relock(Path(args.lock))
-    Path(args.lock).write_text(yaml.safe_dump(lock, sort_keys=False))
+    dump_yaml(args.lock, lock)
     print(f"[relock] {args.lock}: {len(lock['stages'])} stages, outputs as recorded")
 
 

@@ -16,17 +16,13 @@ from lightning.pytorch.callbacks import TQDMProgressBar
 from epg.devices import resolve_device
 from epg.models.checkpoint import save_checkpoint
 from epg.report.curves import plot_curves
+from epg.train.seeding import seed_everything  # noqa: F401  (the stages' seeding, re-exported)
 
 
 def is_rank_zero() -> bool:
     """False in the extra processes of a DDP run (started by Lightning, torchrun or SLURM): they train, and
     leave the MLflow run, the checkpoint and the reports to rank 0."""
     return all(os.environ.get(k, "0") == "0" for k in ("RANK", "LOCAL_RANK", "NODE_RANK", "SLURM_PROCID"))
-
-
-def seed_everything(seed: int) -> None:
-    """Seed python, numpy and torch (call before building a net, so that its initial weights are reproducible)."""
-    L.seed_everything(seed, workers=True, verbose=False)
 
 
 class LastGoodCheckpoint(L.Callback):

@@ -84,3 +84,10 @@ def test_keys_expand_to_the_settings_fields():
     stages = _stages(pipeline_yaml.dvc_yaml())
     push = [p for p in stages["train_push"]["params"] if isinstance(p, str) and p.startswith("push.")]
     assert "push.steps" in push and "push.tau" not in push and "push.workers" not in push
+
+
+def test_the_stage_package_imports_outside_the_repository(tmp_path):
+    """epg-act (a console script, run from anywhere) reads params with pipeline.params: it must be installed."""
+    r = subprocess.run([sys.executable, "-c", "import pipeline.params, epg.act"], cwd=tmp_path, capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stderr[-2000:]

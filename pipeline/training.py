@@ -1,0 +1,44 @@
+"""The training block of the step-1 stages (GraspNet, CriticNet and their twins): seed, build, fit, write."""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass
+from pathlib import Path
+
+from pipeline.common import finish, tracked
+
+
+@dataclass
+class Trained:
+    """What a training block hands back: the LightningModule, the MLflow run (or None) and the metrics so far,
+    which the stage may extend before they are written."""
+
+    module: object
+    run: object
+    metrics: dict
+
+
+@contextlib.contextmanager
+def training_run(stage: str, args, params: dict, settings: dict, train_settings, model_settings, make_module,
+                 data, metric_keys: tuple[str, ...]):
+    """Seed, build the net (``make_module()``), fit, and on leaving write metrics/settings and log the checkpoint.
+
+    Usage: ``with training_run(...) as t: t.metrics.update(...)``.
+    """
+    from epg.train.fit import fit, is_rank_zero, seed_everything
+
+    reports = Path(args.reports)
+    tags = {"profile": str(params.get("profile", "default"))}
+    with tracked(stage, settings, not args.no_mlflow and is_rank_zero(), tags) as run:
+        seed_everything(train_settings.seed)  # before the net is built: its initial weights are seeded too
+        module = make_module()
+        result = fit(module, data, train_settings, model_settings, Path(args.out), reports / "curve.csv",
+                     run.info.run_id if run else None)
+        last = result["history"][-1]
+        metrics = {k: last[k] for k in metric_keys}
+        metrics.update(train_wall_s=result["wall_s"], epochs_done=len(result["history"]),
+                       stopped_on_nan=result["stopped_on_nan"])
+        trained = Trained(module, run, metrics)
+        yield trained
+        finish(stage, run, trained.metrics, reports, settings, artifacts=(args.out,))
