@@ -91,3 +91,12 @@ def test_the_stage_package_imports_outside_the_repository(tmp_path):
     r = subprocess.run([sys.executable, "-c", "import pipeline.params, epg.act"], cwd=tmp_path, capture_output=True,
                        text=True)
     assert r.returncode == 0, r.stderr[-2000:]
+
+
+def test_every_row_names_real_stages_and_loads_what_they_write():
+    stages = _stages(pipeline_yaml.dvc_yaml())
+    written = {next(iter(o)) if isinstance(o, dict) else o for s in stages.values() for o in s.get("outs", [])}
+    for row in all_rows().values():
+        assert set(row.trained_by) <= set(stages), (row.name, row.trained_by)
+        for net in row.nets:
+            assert net.path in written, (row.name, net.path)
