@@ -115,8 +115,12 @@ def test_a_running_cluster_is_joined_by_its_address_and_left_running(tmp_path):
         assert run.returncode == 0, run.stderr[-3000:]
         assert "[(0, 3), (1, 4), (2, 7), (3, 12), (4, 19)]" in run.stdout
         assert f":{port}" in run.stderr and "Connected to Ray cluster" in run.stderr  # joined, did not start one
-        status = subprocess.run([RAY, "status", f"--address={address}"], capture_output=True, text=True,
-                                env={**env, "RAY_AUTH_MODE": "token"}, timeout=120)
+        for _ in range(30):  # still up: its resources are listed again once the driver's session is gone
+            status = subprocess.run([RAY, "status", f"--address={address}"], capture_output=True, text=True,
+                                    env={**env, "RAY_AUTH_MODE": "token"}, timeout=120)
+            if status.returncode == 0 and "/2.0 CPU" in status.stdout:
+                break
+            time.sleep(1)  # "No cluster status. It may take a few seconds ...": the autoscaler's report lags
         assert status.returncode == 0 and "/2.0 CPU" in status.stdout, status.stdout + status.stderr
     finally:  # this test's cluster only (not `ray stop`, which stops every Ray of the user)
         os.killpg(head.pid, signal.SIGTERM)

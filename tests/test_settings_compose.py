@@ -150,7 +150,8 @@ def _param_changes(repo: Path) -> dict:
                                          (("baselines", "mixed_push_steps"), {"train_push_wang_grasp"}),
                                          (("baselines", "grasp_q_threshold"), BASELINES | BASELINE_GRASP),
                                          (("evaluate", "workers"), set()),
-                                         (("collect", "workers"), {"collect"})])
+                                         (("collect", "workers"), set()),  # the store does not depend on it
+                                         (("collect", "n_scenes"), {"collect"})])
 def test_a_stage_depends_only_on_the_keys_it_reads(tmp_path, key, reruns):
     repo = _repo_copy(tmp_path)
     before = _param_changes(repo)

@@ -17,7 +17,8 @@ def test_one_tagged_run_per_configuration_and_case(tmp_path, tiny_checkpoints):
                                                    "workers": 1, "pictures": 0}}))
     env = {**os.environ, "EPG_MLFLOW_ROOT": str(tmp_path)}
     r = subprocess.run([sys.executable, "-m", "pipeline.evaluate", "--task", "constrained", "--params", str(params),
-                        "--out", str(tmp_path / "out"), *(f"--{k}={v}" for k, v in tiny_checkpoints.items())],
+                        "--out", str(tmp_path / "out"),
+                        *(a for k, v in tiny_checkpoints.items() for a in ("--net", f"{k}={v}"))],
                        cwd=ROOT, env=env, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-3000:]
     import mlflow
