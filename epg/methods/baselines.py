@@ -12,23 +12,29 @@ THRESHOLD = dict(threshold="baselines.grasp_q_threshold",
 XU, WANG = "data/models/baselines/xu2021.pt", "data/models/baselines/wang2022.pt"
 MIXED_PUSHNET = "data/models/baselines/pushnet_wang_grasp.pt"
 
+
+def _baseline_row(method: str, label: str, order: int, path: str, table_i: dict, table_ii: dict,
+                  table_iii: tuple[int, ...]) -> Row:
+    """Xu et al. 2021 / Wang et al. 2022: its own grasp and push Q (one checkpoint), on every task."""
+    return Row(method, label, label, order, ("goal", "clearing", "constrained"), (Net(method, path, BASELINE_LOADER),),
+               "epg.baselines.factory:q_policy", **THRESHOLD, no_push_tasks=("goal", "clearing"),
+               paper_table_i=table_i, paper_table_ii=table_ii, paper_table_iii=table_iii,
+               trained_by=(f"train_baseline_{method}",))
+
+
 ROWS = {
-    "xu2021": Row(
-        "xu2021", "Xu et al. 2021", "Xu et al. 2021", 10, ("goal", "clearing", "constrained"),
-        (Net("xu2021", XU, BASELINE_LOADER),), "epg.baselines.factory:q_policy", **THRESHOLD,
-        no_push_tasks=("goal", "clearing"),
-        paper_table_i={10: (43.5, 49.9), 15: (33.9, 41.7), 20: (25.6, 40.8), 25: (24.6, 42.5)},
-        paper_table_ii={10: ((60.8, 60.6), (40.7, 40.8)), 15: ((57.5, 56.2), (29.3, 27.2)),
-                        20: ((55.2, 51.1), (18.9, 17.9)), 25: ((51.0, 51.4), (13.8, 14.6))},
-        paper_table_iii=(9, 4, 4, 5, 4, 3, 4, 4), trained_by=("train_baseline_xu2021",)),
-    "wang2022": Row(
-        "wang2022", "Wang et al. 2022", "Wang et al. 2022", 20, ("goal", "clearing", "constrained"),
-        (Net("wang2022", WANG, BASELINE_LOADER),), "epg.baselines.factory:q_policy", **THRESHOLD,
-        no_push_tasks=("goal", "clearing"),
-        paper_table_i={10: (54.7, 42.9), 15: (47.9, 28.5), 20: (42.2, 27.9), 25: (39.2, 27.7)},
-        paper_table_ii={10: ((56.0, 54.1), (38.9, 35.2)), 15: ((59.5, 59.3), (31.6, 31.0)),
-                        20: ((59.1, 57.6), (23.7, 22.5)), 25: ((54.6, 60.2), (16.0, 23.8))},
-        paper_table_iii=(6, 7, 6, 5, 3, 4, 4, 5), trained_by=("train_baseline_wang2022",)),
+    "xu2021": _baseline_row(
+        "xu2021", "Xu et al. 2021", 10, XU,
+        {10: (43.5, 49.9), 15: (33.9, 41.7), 20: (25.6, 40.8), 25: (24.6, 42.5)},
+        {10: ((60.8, 60.6), (40.7, 40.8)), 15: ((57.5, 56.2), (29.3, 27.2)), 20: ((55.2, 51.1), (18.9, 17.9)),
+         25: ((51.0, 51.4), (13.8, 14.6))},
+        (9, 4, 4, 5, 4, 3, 4, 4)),
+    "wang2022": _baseline_row(
+        "wang2022", "Wang et al. 2022", 20, WANG,
+        {10: (54.7, 42.9), 15: (47.9, 28.5), 20: (42.2, 27.9), 25: (39.2, 27.7)},
+        {10: ((56.0, 54.1), (38.9, 35.2)), 15: ((59.5, 59.3), (31.6, 31.0)), 20: ((59.1, 57.6), (23.7, 22.5)),
+         25: ((54.6, 60.2), (16.0, 23.8))},
+        (6, 7, 6, 5, 3, 4, 4, 5)),
     "wang_grasp_epg_push": Row(
         "wang_grasp_epg_push", "Wang (grasp) + EPG (push)", "Wang (grasp) + ours (push)", 30, ("goal",),
         (Net("wang2022", WANG, BASELINE_LOADER), Net("pushnet", MIXED_PUSHNET, EPG_LOADER)),
