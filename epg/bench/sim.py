@@ -60,6 +60,8 @@ def main(argv: list[str] | None = None) -> None:
     print(f"grasp trials: {n_g / g_time:.1f} labelled trials/s on one core "
           f"({n_phys / n_g:.0%} needed physics, positive rate {n_pos / n_g:.2f})")
     print(f"pushes: {n_p / p_time:.1f} pushes/s on one core (restore + push + settle)")
+    # the ratio is what to compare across machines and loads: both rates move together with the core's speed
+    print(f"push/grasp-trial ratio: {(n_p / p_time) / (n_g / g_time):.3f} (pushes/s over grasp trials/s)")
 
 
 if __name__ == "__main__":

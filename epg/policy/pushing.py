@@ -9,6 +9,8 @@ exploration, so the comparisons between them are fair.
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import cv2
@@ -48,22 +50,22 @@ def push_candidates(height: np.ndarray, target_mask: np.ndarray, space: ActionSp
     n_steps = max(2, int(np.ceil(push_distance_m / px)))
     # an object closer to the path's centre line than half the closed fingers' width gets hit
     r_hit = max(1, int(round(0.012 / px)))
-    hit_area = cv2.dilate(occupied, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r_hit + 1,) * 2)).astype(bool)
-    size = height.shape[0]
+    hit_area = cv2.dilate(occupied, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r_hit + 1,) * 2))
     for k in range(space.n_push):
-        th = float(space.push_index_to_angle(k))
-        dr, dc = -np.sin(th), np.cos(th)  # rows run against +y
-        hits = np.zeros_like(hit_area)
-        for t in range(1, n_steps + 1):
-            sr, sc = int(round(t * dr)), int(round(t * dc))
-            shifted = np.zeros_like(hit_area)
-            # shifted[r, c] = hit_area[r + sr, c + sc]
-            r0, r1 = max(0, -sr), min(size, size - sr)
-            c0, c1 = max(0, -sc), min(size, size - sc)
-            shifted[r0:r1, c0:c1] = hit_area[r0 + sr:r1 + sr, c0 + sc:c1 + sc]
-            hits |= shifted
-        out[k] = start_ok & hits
+        # hits[r, c] = any over the path's pixels t of hit_area[r + sr_t, c + sc_t]: a dilation by the path
+        out[k] = start_ok & cv2.dilate(hit_area, _path_kernel(float(space.push_index_to_angle(k)), n_steps),
+                                       borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
     return out
+
+
+@functools.lru_cache(maxsize=64)
+def _path_kernel(theta: float, n_steps: int) -> np.ndarray:
+    """Structuring element (anchor at its centre) holding the pixel offsets (row -sin, col cos) * t, t = 1..n_steps,
+    of a push path in direction ``theta`` (rows run against +y)."""
+    kernel = np.zeros((2 * n_steps + 1, 2 * n_steps + 1), np.uint8)
+    for t in range(1, n_steps + 1):
+        kernel[n_steps + int(round(-t * np.sin(theta))), n_steps + int(round(t * np.cos(theta)))] = 1
+    return kernel
 
 
 @torch.no_grad()
@@ -76,16 +78,19 @@ def push_q_maps(pushnet: torch.nn.Module, height: np.ndarray, labels: np.ndarray
     return pushnet(h, tmask, lab, torch.tensor([target], device=dev))[0].float().cpu().numpy()
 
 
-def choose_push(q: np.ndarray | None, candidates: np.ndarray, space: ActionSpace, epsilon: float,
-                rng: np.random.Generator) -> PushChoice | None:
+def choose_push(q: np.ndarray | Callable[[], np.ndarray] | None, candidates: np.ndarray, space: ActionSpace,
+                epsilon: float, rng: np.random.Generator) -> PushChoice | None:
     """The best candidate under ``q`` (or, with probability ``epsilon`` or without ``q``, a uniformly random
-    candidate); None when there is no candidate."""
+    candidate); None when there is no candidate. ``q`` may be a function that computes the Q-maps: it is called
+    only when the choice is greedy (the bandit skips PushNet's forward pass on its exploration steps; the random
+    draws are the same either way)."""
     idx = np.flatnonzero(candidates)
     if not len(idx):
         return None
     if q is None or rng.random() < epsilon:
         flat, value = int(idx[rng.integers(len(idx))]), float("nan")
     else:
+        q = q() if callable(q) else q
         flat = int(idx[np.argmax(q.reshape(-1)[idx])])
         value = float(q.reshape(-1)[flat])
     k, r, c = np.unravel_index(flat, candidates.shape)

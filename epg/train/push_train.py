@@ -39,8 +39,9 @@ def train_push(env: PushEpisodes, learner: PushLearner, critic: CriticFineTuner,
         eps = settings.epsilon(step)
         cands = push_candidates(ep.obs.height_m, ep.labels == ep.target, space, push_distance_m,
                                 reach_m=settings.reach_m)
-        q = push_q_maps(learner.net, ep.obs.height_m, ep.labels, ep.target) if cands.any() else None
-        choice = choose_push(q, cands, space, eps, rng)
+        # PushNet's maps only for a greedy choice (exploration draws the same way without them)
+        choice = choose_push(lambda e=ep: push_q_maps(learner.net, e.obs.height_m, e.labels, e.target), cands, space,
+                             eps, rng)
         if choice is None:
             ep.done, skipped = True, skipped + 1  # no push start near the target touches anything
             if skipped > MAX_SKIPPED + len(history):
