@@ -1,6 +1,7 @@
 """The executors: the local pool and Ray give the same results in the same order; a Ray task lost with its
 worker is rerun; bad settings are named."""
 
+import contextlib
 import os
 import signal
 import sys
@@ -44,12 +45,25 @@ def _counted_task(item: tuple[int, str]) -> int:
 
 
 @pytest.mark.parametrize("kind,workers", [("pool", 1), ("pool", 2), ("ray", 1), ("ray", 2)])
-def test_results_come_back_in_task_order_with_the_worker_state(kind, workers):
+def test_results_come_back_in_task_order_with_the_worker_state(kind, workers, request):
+    if kind == "ray":
+        request.getfixturevalue("local_ray")
     out = list(run_ordered(_task, range(9), workers, _init, (7,), ExecutorSettings(kind=kind)))
     assert out == [(i, i * i + 7) for i in range(9)]
 
 
-def test_a_ray_task_lost_with_its_worker_is_rerun(busy_ray_worker):
+def test_a_ray_task_that_raises_is_not_retried(tmp_path, local_ray):
+    """An exception raised by the task itself is a bug: it stops the run with the task's error, after one attempt
+    (retries are for tasks lost with their worker), even with retries allowed."""
+    items = [(i, str(tmp_path)) for i in range(3)]
+    with pytest.raises(ValueError, match="a bug in task 1"):
+        list(run_ordered(_counted_task, items, 1, _init, (0,), ExecutorSettings(kind="ray", max_retries=2)))
+    assert len(list(tmp_path.glob("attempt-1-*"))) == 1
+
+
+def test_a_ray_task_lost_with_its_worker_is_rerun(busy_ray_worker, fresh_ray):
+    # a Ray of its own (after the tests that share one): on warm workers the survivor runs every task before the
+    # killed worker's replacement is up, so the two-at-a-time check below would see no overlap
     killed = []
 
     def kill_a_busy_worker():
@@ -67,15 +81,6 @@ def test_a_ray_task_lost_with_its_worker_is_rerun(busy_ray_worker):
     assert [i for i, *_ in out] == list(range(6))  # every task, once, in order: the lost one was rerun
     # two workers: some two tasks ran at the same time (one worker, even a restarted one, runs them one by one)
     assert any(a[2] < b[3] and b[2] < a[3] for a, b in combinations(out, 2))
-
-
-def test_a_ray_task_that_raises_is_not_retried(tmp_path):
-    """An exception raised by the task itself is a bug: it stops the run with the task's error, after one attempt
-    (retries are for tasks lost with their worker), even with retries allowed."""
-    items = [(i, str(tmp_path)) for i in range(3)]
-    with pytest.raises(ValueError, match="a bug in task 1"):
-        list(run_ordered(_counted_task, items, 1, _init, (0,), ExecutorSettings(kind="ray", max_retries=2)))
-    assert len(list(tmp_path.glob("attempt-1-*"))) == 1
 
 
 def test_bad_executor_settings_are_named():
@@ -123,5 +128,11 @@ def test_a_running_cluster_is_joined_by_its_address_and_left_running(tmp_path):
             time.sleep(1)  # "No cluster status. It may take a few seconds ...": the autoscaler's report lags
         assert status.returncode == 0 and "/2.0 CPU" in status.stdout, status.stdout + status.stderr
     finally:  # this test's cluster only (not `ray stop`, which stops every Ray of the user)
+        # SIGTERM, then SIGKILL to what is left of the cluster's own process group: Ray's graceful stop waits
+        # ~30 s for its GCS server, and nothing is checked after this point
         os.killpg(head.pid, signal.SIGTERM)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            head.wait(timeout=5)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(head.pid, signal.SIGKILL)
         head.wait(timeout=120)

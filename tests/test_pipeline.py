@@ -1,27 +1,27 @@
-"""End to end: the real stage scripts, chained on tiny settings (what `dvc repro` runs, without DVC)."""
+"""End to end: the real stage scripts, chained on tiny settings (what `dvc repro` runs, without DVC). Each stage
+runs as `python -m pipeline.<stage>` in a process of its own (the ``python`` fixture of conftest.py)."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
 
-
-def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
+def test_pipeline_end_to_end_on_tiny_settings(tmp_path, python):
     params = {
         "profile": "default",
         "sim": {"image_size": 32},
         "collect": {"n_scenes": 3, "min_objects": 2, "max_objects": 3, "grasps_per_mask": 6, "workers": 1},
-        "model": {"equivariant": True},
+        # narrow nets (the chain does not depend on the width; default widths take ~5x longer to build and run)
+        "model": {"equivariant": True, "grasp_widths": [4, 8, 8], "critic_widths": [4, 8],
+                  "push_unet1_widths": [4, 8, 8], "push_unet2_widths": [4, 8, 8], "push_graph_fields": 4},
         "train_grasp": {"epochs": 2, "steps_per_epoch": 2, "batch_size": 2, "crop_px": 16,
                         "closed_loop_counts": [2], "closed_loop_scenes": 1, "val_fraction": 0.34},
         "train_critic": {"epochs": 1, "steps_per_epoch": 2, "batch_size": 4, "crop_px": 16, "val_fraction": 0.34},
+        # workers 1, as collect and evaluate: the check's one target in-process (its pool and Ray runs are
+        # tests/evaluation/test_push_gain_tasks.py's)
         "push": {"steps": 3, "epsilon_decay_steps": 2, "min_objects": 3, "max_objects": 4, "eval_targets": 1,
-                 "eval_objects": [4], "batch_size": 2, "critic_batch_size": 2},
+                 "eval_objects": [4], "batch_size": 2, "critic_batch_size": 2, "workers": 1},
         "evaluate": {"object_counts": [4], "seeds": 1, "targets_per_seed": 4, "constrained_cases": [1],
                      "constrained_iterations": 1, "pictures": 1, "workers": 1},
         "baselines": {"steps": 6, "grasp_fraction": 0.5, "push_fraction": 0.34, "alternate_every": 1,
@@ -32,9 +32,8 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
     store = tmp_path / "grasps.zarr"
     reports = tmp_path / "reports"
 
-    def run(*args):
-        r = subprocess.run([sys.executable, "-m", *args, "--params", str(pfile), "--no-mlflow"], cwd=ROOT,
-                           capture_output=True, text=True)
+    def run(module, *args):
+        r = python("-m", module, *args, "--params", str(pfile), "--no-mlflow")
         assert r.returncode == 0, r.stderr[-3000:]
 
     run("pipeline.collect", "--out", str(store), "--report", str(reports / "collect"))
@@ -50,7 +49,7 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
         run("pipeline.evaluate", "--task", task, "--net", f"graspnet={tmp_path / 'g.pt'}", "--net",
             f"criticnet={tmp_path / 'cf.pt'}", "--net", f"pushnet={tmp_path / 'p.pt'}", "--out",
             str(reports / "evaluate" / task))
-    _other_rows(run, tmp_path, pfile, store, reports)
+    _other_rows(run, python, tmp_path, pfile, store, reports)
     run("pipeline.report", "--reports", str(reports))
 
     # push.max = 0 (never push): the stage still writes its outputs, trains nothing, and only "none" is compared
@@ -107,7 +106,7 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path):
         assert net.kind == kind and settings.image_size == 32
 
 
-def _other_rows(run, tmp_path, pfile, store, reports):
+def _other_rows(run, python, tmp_path, pfile, store, reports):
     """The stages of the baselines, the mixed rows and the non-equivariant row (as dvc.yaml chains them)."""
     b = tmp_path / "baselines"
     for method in ("xu2021", "wang2022"):
@@ -120,10 +119,9 @@ def _other_rows(run, tmp_path, pfile, store, reports):
                         ("train_critic", ["--store", str(store), "--out", str(t / "c.pt")]),
                         ("train_push", ["--graspnet", str(t / "g.pt"), "--criticnet", str(t / "c.pt"), "--out",
                                         str(t / "p.pt"), "--critic-out", str(t / "cf.pt")])):
-        r = subprocess.run([sys.executable, "-m", "pipeline.variant", "--method", "epg_non_equi", "--set",
-                            "model.equivariant=false", "--params", str(pfile), "--", f"pipeline.{stage}", *args,
-                            "--reports", str(reports / "twins" / stage), "--no-mlflow"], cwd=ROOT,
-                           capture_output=True, text=True)
+        r = python("-m", "pipeline.variant", "--method", "epg_non_equi", "--set", "model.equivariant=false", "--params",
+                   str(pfile), "--", f"pipeline.{stage}", *args, "--reports", str(reports / "twins" / stage),
+                   "--no-mlflow")
         assert r.returncode == 0, r.stderr[-3000:]
     xu, wang = ["--net", f"xu2021={b / 'xu2021.pt'}"], ["--net", f"wang2022={b / 'wang2022.pt'}"]
     epg = ["--net", f"graspnet={tmp_path / 'g.pt'}", "--net", f"criticnet={tmp_path / 'cf.pt'}"]
@@ -138,7 +136,6 @@ def _other_rows(run, tmp_path, pfile, store, reports):
                 str(reports / "evaluate" / method / task))
 
 
-def test_stage_reports_a_missing_store_clearly(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "pipeline.train_grasp", "--store", str(tmp_path / "none.zarr"),
-                        "--no-mlflow"], cwd=ROOT, capture_output=True, text=True)
+def test_stage_reports_a_missing_store_clearly(tmp_path, python):
+    r = python("-m", "pipeline.train_grasp", "--store", str(tmp_path / "none.zarr"), "--no-mlflow")
     assert r.returncode != 0 and "no grasp store" in r.stderr and "dvc repro collect" in r.stderr

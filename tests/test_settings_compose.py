@@ -133,6 +133,15 @@ def _param_changes(repo: Path) -> dict:
     return out
 
 
+@pytest.fixture(scope="module")
+def keys_repo(tmp_path_factory):
+    """One repository copy and its `dvc status` before any edit, shared by every key below: each test edits
+    params.yaml, runs `dvc status` once and puts the committed params.yaml back (a repository and a status per key
+    took two `dvc` runs and a git commit each)."""
+    repo = _repo_copy(tmp_path_factory.mktemp("keys"))
+    return repo, _param_changes(repo)
+
+
 @pytest.mark.parametrize("key, reruns", [(("train_critic", "lr"), {"train_critic", "train_critic_twin"}),
                                          (("train_grasp", "epochs"), {"train_grasp", "train_grasp_twin"}),
                                          (("model", "equivariant"), {"train_grasp", "train_critic"} | TWINS
@@ -152,17 +161,20 @@ def _param_changes(repo: Path) -> dict:
                                          (("evaluate", "workers"), set()),
                                          (("collect", "workers"), set()),  # the store does not depend on it
                                          (("collect", "n_scenes"), {"collect"})])
-def test_a_stage_depends_only_on_the_keys_it_reads(tmp_path, key, reruns):
-    repo = _repo_copy(tmp_path)
-    before = _param_changes(repo)
-    params = yaml.safe_load((repo / "params.yaml").read_text())
+def test_a_stage_depends_only_on_the_keys_it_reads(keys_repo, key, reruns):
+    repo, before = keys_repo
+    committed = (repo / "params.yaml").read_text()
+    params = yaml.safe_load(committed)
     value = params[key[0]][key[1]]
     params[key[0]][key[1]] = (not value) if isinstance(value, bool) else value * 2 + 1
     # neither the name of the size nor a section no stage reads may rerun anything by itself
     params["profile"] = "renamed"
     params["not_a_section"] = {"rounds": 7}
     (repo / "params.yaml").write_text(yaml.safe_dump(params))
-    after = _param_changes(repo)
+    try:
+        after = _param_changes(repo)
+    finally:  # the next key's edit starts from the committed params again
+        (repo / "params.yaml").write_text(committed)
     changed = {s for s in set(before) | set(after) if before.get(s) != after.get(s)}
     assert changed == reruns, (before, after)
 

@@ -22,24 +22,33 @@ SMALL = {"profile": "default",
                      "observations_per_scene": 2, "commit_every": 1, "workers": 1, "seed": 3}}
 
 
-def _collect(tmp_path: Path, name: str, overrides: dict | None = None, wait: bool = True, out: str | None = None):
+def _collect_args(tmp_path: Path, name: str, overrides: dict | None, out: str) -> list[str]:
     params = {k: dict(v) if isinstance(v, dict) else v for k, v in SMALL.items()}
     for sec, vals in (overrides or {}).items():
         params.setdefault(sec, {}).update(vals)
     pfile = tmp_path / f"{name}.yaml"
     pfile.write_text(yaml.safe_dump(params))
+    return ["--params", str(pfile), "--out", out, "--report", str(tmp_path / name), "--no-mlflow"]
+
+
+def _collect(python, tmp_path: Path, name: str, overrides: dict | None = None, out: str | None = None):
+    """`python -m pipeline.collect` to its end (a process of its own: the ``python`` fixture)."""
     out = out or str(tmp_path / f"{name}.zarr")
-    cmd = [sys.executable, "-m", "pipeline.collect", "--params", str(pfile), "--out", out,
-           "--report", str(tmp_path / name), "--no-mlflow"]
-    if not wait:
-        return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
+    r = python("-m", "pipeline.collect", *_collect_args(tmp_path, name, overrides, out))
+    assert r.returncode == 0, r.stderr[-3000:]
     return out if "://" in out else Path(out)
 
 
+def _start_collect(tmp_path: Path, name: str, overrides: dict | None = None) -> subprocess.Popen:
+    """`python -m pipeline.collect` started in a fresh interpreter, to be killed by the test."""
+    cmd = [sys.executable, "-m", "pipeline.collect", *_collect_args(tmp_path, name, overrides,
+                                                                     str(tmp_path / f"{name}.zarr"))]
+    return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory):
-    return _collect(tmp_path_factory.mktemp("ref"), "ref")
+def reference(tmp_path_factory, python):
+    return _collect(python, tmp_path_factory.mktemp("ref"), "ref")
 
 
 ARRAYS = ["obs/height", "obs/label", "obs/objects", "obs/scene", "obs/step", "obs/seed", "obs/n_objects",
@@ -68,8 +77,8 @@ def test_store_round_trip_is_consistent(reference):
     assert len(names) == s.load("obs/n_objects")[0] and all(n in s.object_names for n in names)
 
 
-def test_same_settings_give_identical_arrays_whatever_the_workers(reference, tmp_path):
-    again = _collect(tmp_path, "again", {"collect": {"workers": 2, "commit_every": 3}})
+def test_same_settings_give_identical_arrays_whatever_the_workers(reference, tmp_path, python):
+    again = _collect(python, tmp_path, "again", {"collect": {"workers": 2, "commit_every": 3}})
     a, b = zarr.open_group(str(reference), mode="r"), zarr.open_group(str(again), mode="r")
     for name in ARRAYS:
         assert np.array_equal(a[name][:], b[name][:]), name
@@ -84,15 +93,15 @@ def _tree_md5(path: Path) -> dict:
             for p in sorted(path.rglob("*")) if p.is_file()}
 
 
-def test_same_settings_give_a_byte_identical_store(reference, tmp_path):
+def test_same_settings_give_a_byte_identical_store(reference, tmp_path, python):
     """No run timing or other clock-dependent value in the store: the same settings, the same DVC hash."""
-    again = _collect(tmp_path, "same")
+    again = _collect(python, tmp_path, "same")
     assert _tree_md5(again) == _tree_md5(reference)
     assert not any("wall" in k for k in zarr.open_group(str(again), mode="r").attrs)
 
 
-def test_killed_collection_resumes_without_losing_or_repeating_a_scene(reference, tmp_path):
-    proc = _collect(tmp_path, "killed", wait=False)
+def test_killed_collection_resumes_without_losing_or_repeating_a_scene(reference, tmp_path, python):
+    proc = _start_collect(tmp_path, "killed")
     path = tmp_path / "killed.zarr"
     deadline = time.time() + 120
     while time.time() < deadline:  # kill it once at least one scene is committed and before it finishes
@@ -109,7 +118,7 @@ def test_killed_collection_resumes_without_losing_or_repeating_a_scene(reference
     assert attrs["complete"] is False, "the run finished before it could be killed: make the test scene larger"
     kept = attrs["committed"]
     assert kept["scenes"] >= 1
-    _collect(tmp_path, "killed")  # rerun: resumes
+    _collect(python, tmp_path, "killed")  # rerun: resumes
     # it resumed at the killed run's commit (a rerun that threw the store away and started over says 0)
     assert json.loads((tmp_path / "killed" / "metrics.json").read_text())["resumed_at_scene"] == kept["scenes"]
     a, b = zarr.open_group(str(reference), mode="r"), zarr.open_group(str(path), mode="r")
@@ -121,7 +130,7 @@ def test_killed_collection_resumes_without_losing_or_repeating_a_scene(reference
 def test_ray_gives_the_pools_store_even_when_a_worker_is_killed_mid_collection(reference, tmp_path, busy_ray_worker):
     """Collection on a local Ray of 2 CPUs, one of its workers SIGKILLed inside a scene: Ray reruns that scene and
     the store is byte-identical to the pool's (so DVC's hash is the same)."""
-    proc = _collect(tmp_path, "ray", {"collect": {"workers": 2}, "executor": {"kind": "ray"}}, wait=False)
+    proc = _start_collect(tmp_path, "ray", {"collect": {"workers": 2}, "executor": {"kind": "ray"}})
     killed, deadline = None, time.time() + 120
     while killed is None and proc.poll() is None and time.time() < deadline:
         p = busy_ray_worker(proc.pid)  # a worker of this collection's own Ray, inside a scene
@@ -134,14 +143,14 @@ def test_ray_gives_the_pools_store_even_when_a_worker_is_killed_mid_collection(r
     assert _tree_md5(tmp_path / "ray.zarr") == _tree_md5(reference)
 
 
-def test_a_store_url_holds_the_same_store_and_trains_like_a_path(reference, tmp_path):
+def test_a_store_url_holds_the_same_store_and_trains_like_a_path(reference, tmp_path, python):
     """Any fsspec/Zarr URL works where a path does (here a local file:// URL; s3:// and gs:// the same way)."""
     from epg.train.datamodule import GraspDataModule
     from epg.train.settings import TrainSettings
 
     url = (tmp_path / "url.zarr").resolve().as_uri()
     assert url.startswith("file://")
-    _collect(tmp_path, "url", out=url)
+    _collect(python, tmp_path, "url", out=url)
     assert _tree_md5(tmp_path / "url.zarr") == _tree_md5(reference)
     s = GraspStore(url)
     assert s.n_grasps == GraspStore(reference).n_grasps and np.array_equal(s.load("grasp/pose"),
@@ -186,15 +195,13 @@ def test_reader_rejects_missing_wrong_schema_and_unfinished_stores(reference, tm
         GraspStore(wrong)
 
 
-def test_bad_settings_name_the_key(tmp_path):
+def test_bad_settings_name_the_key(tmp_path, python):
     pfile = tmp_path / "bad.yaml"
     pfile.write_text(yaml.safe_dump({"collect": {"grasps_per_mask": "many"}}))
-    r = subprocess.run([sys.executable, "-m", "pipeline.collect", "--params", str(pfile), "--out",
-                        str(tmp_path / "x.zarr"), "--no-mlflow"], cwd=ROOT, capture_output=True, text=True)
+    r = python("-m", "pipeline.collect", "--params", str(pfile), "--out", str(tmp_path / "x.zarr"), "--no-mlflow")
     assert r.returncode != 0 and "collect.grasps_per_mask must be an integer" in r.stderr
     pfile.write_text(yaml.safe_dump({"collect": {"n_scene": 3}}))
-    r = subprocess.run([sys.executable, "-m", "pipeline.collect", "--params", str(pfile), "--out",
-                        str(tmp_path / "x.zarr"), "--no-mlflow"], cwd=ROOT, capture_output=True, text=True)
+    r = python("-m", "pipeline.collect", "--params", str(pfile), "--out", str(tmp_path / "x.zarr"), "--no-mlflow")
     assert r.returncode != 0 and "unknown key(s) ['n_scene']" in r.stderr
 
 
@@ -209,7 +216,7 @@ def _resumed_at(tmp_path, name) -> int:
     return json.loads((tmp_path / name / "metrics.json").read_text())["resumed_at_scene"]
 
 
-def test_a_store_of_other_settings_or_other_code_is_discarded_and_recollected(reference, tmp_path):
+def test_a_store_of_other_settings_or_other_code_is_discarded_and_recollected(reference, tmp_path, python):
     """The same settings resume; other settings, or the same settings written by other collection code (another
     code_sha256 in the settings), throw the store away: the stage collects it again from scene 0."""
     from epg.data.store import GraspStoreWriter
@@ -230,7 +237,7 @@ def test_a_store_of_other_settings_or_other_code_is_discarded_and_recollected(re
     g = zarr.open_group(str(other_code), mode="r+")
     old = {**settings, "code_sha256": "0" * 16}
     g.attrs.update(settings=old, fingerprint=json.dumps(old, sort_keys=True))
-    _collect(tmp_path, "code")
+    _collect(python, tmp_path, "code")
     assert _resumed_at(tmp_path, "code") == 0 and _tree_md5(other_code) == _tree_md5(reference)
 
 

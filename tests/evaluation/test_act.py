@@ -1,9 +1,6 @@
 """`python -m epg.act` on a user's depth image: units, shapes, resampling and clear errors."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -11,8 +8,6 @@ import pytest
 import yaml
 
 from epg.act import InputError, Window, main, read_depth, read_labels
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture()
@@ -161,8 +156,8 @@ def test_act_needs_the_runs_settings(scene, tiny_checkpoints, capsys):
     assert "missing.yaml: no such file" in capsys.readouterr().err
 
 
-def test_act_runs_as_a_module_with_help():
-    r = subprocess.run([sys.executable, "-m", "epg.act", "--help"], cwd=ROOT, capture_output=True, text=True)
+def test_act_runs_as_a_module_with_help(python):
+    r = python("-m", "epg.act", "--help")
     assert r.returncode == 0 and "--pixel-size-m" in r.stdout
 
 

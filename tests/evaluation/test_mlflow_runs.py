@@ -1,25 +1,16 @@
 """The evaluation stage logs one MLflow run per configuration x case (or object count), tagged for comparison."""
 
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 import yaml
 
-ROOT = Path(__file__).resolve().parents[2]
 
-
-def test_one_tagged_run_per_configuration_and_case(tmp_path, tiny_checkpoints):
+def test_one_tagged_run_per_configuration_and_case(tmp_path, tiny_checkpoints, python):
     params = tmp_path / "params.yaml"
     params.write_text(yaml.safe_dump({"sim": {"image_size": 32}, "push": {"max": 1},
                                       "evaluate": {"constrained_cases": [1, 2], "constrained_iterations": 1,
                                                    "workers": 1, "pictures": 0}}))
-    env = {**os.environ, "EPG_MLFLOW_ROOT": str(tmp_path)}
-    r = subprocess.run([sys.executable, "-m", "pipeline.evaluate", "--task", "constrained", "--params", str(params),
-                        "--out", str(tmp_path / "out"),
-                        *(a for k, v in tiny_checkpoints.items() for a in ("--net", f"{k}={v}"))],
-                       cwd=ROOT, env=env, capture_output=True, text=True)
+    r = python("-m", "pipeline.evaluate", "--task", "constrained", "--params", params, "--out", tmp_path / "out",
+               *(a for k, v in tiny_checkpoints.items() for a in ("--net", f"{k}={v}")),
+               env={"EPG_MLFLOW_ROOT": str(tmp_path)})
     assert r.returncode == 0, r.stderr[-3000:]
     import mlflow
 

@@ -44,7 +44,7 @@ def _sequential(paths, n_targets):
                                picture=lambda ep, title: bandit_episode_pair(sim.space, ep, d, title))
 
 
-def test_the_check_is_the_same_on_every_executor_and_as_the_sequential_one(tiny_checkpoints):
+def test_the_check_is_the_same_on_every_executor_and_as_the_sequential_one(tiny_checkpoints, local_ray):
     # scenes of 4 and 5 objects: the last scene's targets are cut off (tests/conftest.py runs every test on one
     # torch thread, as the check's workers)
     n = 6

@@ -35,7 +35,7 @@ def _strip(results):
 
 
 @pytest.mark.parametrize("task", ["goal", "clearing", "constrained"])
-def test_results_do_not_depend_on_the_number_of_workers_or_the_executor(tiny_checkpoints, task):
+def test_results_do_not_depend_on_the_number_of_workers_or_the_executor(tiny_checkpoints, task, local_ray):
     es = _settings()
     models = Models(tiny_checkpoints["graspnet"], tiny_checkpoints["criticnet"], tiny_checkpoints["pushnet"], 16)
     units = task_units(task, [*_configs(), Config("epg_depth", "depth", 2, 1.0)], es)

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -41,9 +39,10 @@ def test_epg_stages_do_not_depend_on_baseline_code():
     assert "epg/methods/baselines.py" in stages["evaluate_goal_xu2021"]["deps"]
 
 
-def test_every_module_a_row_loads_at_run_time_is_a_dep_of_its_stage():
+def test_every_module_a_row_loads_at_run_time_is_a_dep_of_its_stage(python):
     """What the evaluation imports by name (families, policy builder, loaders) is in the stage's deps: checked by
-    importing exactly that in a fresh interpreter and listing the project modules it loaded."""
+    importing exactly that in a fresh interpreter and listing the project modules it loaded (the ``python``
+    fixture's processes have imported no project module before)."""
     stages = _stages(pipeline_yaml.dvc_yaml())
     seen = set()  # rows with the same builder and loaders import the same: one interpreter each
     for row in all_rows().values():
@@ -57,7 +56,8 @@ def test_every_module_a_row_loads_at_run_time_is_a_dep_of_its_stage():
                 "resolve(r.threshold_settings); "
                 "print(json.dumps(sorted(m.__file__ for n, m in sys.modules.items() "
                 "if n.split('.')[0] in ('epg', 'pipeline') and getattr(m, '__file__', None))))")
-        out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+        out = python("-c", code)
+        assert out.returncode == 0, out.stderr[-3000:]
         loaded = {Path(f).resolve().relative_to(ROOT).as_posix() for f in json.loads(out.stdout)}
         # an __init__.py with nothing but a docstring is not a dep (the closure leaves those out)
         loaded = {f for f in loaded if not f.endswith("__init__.py")
@@ -86,10 +86,9 @@ def test_keys_expand_to_the_settings_fields():
     assert "push.steps" in push and "push.tau" not in push and "push.workers" not in push
 
 
-def test_the_stage_package_imports_outside_the_repository(tmp_path):
+def test_the_stage_package_imports_outside_the_repository(tmp_path, python):
     """epg-act (a console script, run from anywhere) reads params with pipeline.params: it must be installed."""
-    r = subprocess.run([sys.executable, "-c", "import pipeline.params, epg.act"], cwd=tmp_path, capture_output=True,
-                       text=True)
+    r = python("-c", "import pipeline.params, epg.act", cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-2000:]
 
 

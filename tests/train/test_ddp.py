@@ -3,9 +3,6 @@ others', the shares make up the single-device epoch, and a real 2-process DDP ru
 trains with each rank taking its own steps and writes one checkpoint and one set of reports."""
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -45,13 +42,12 @@ def test_the_datamodule_gives_each_rank_steps_per_epoch_batches(synthetic_store)
         TrainSettings(strategy="fsdp2").validate()
 
 
-def test_two_ddp_ranks_train_on_disjoint_samples_that_make_up_each_epoch(synthetic_store, tmp_path):
+def test_two_ddp_ranks_train_on_disjoint_samples_that_make_up_each_epoch(synthetic_store, tmp_path, python):
     """A real 2-process DDP fit: what each rank trained on, per epoch, against the items its sampler was to give."""
     from ddp_driver import SETTINGS, fingerprint  # tests/train/ is on the path of its tests
 
-    run = subprocess.run([sys.executable, str(ROOT / "tests" / "train" / "ddp_driver.py"), str(synthetic_store),
-                          str(tmp_path)], cwd=ROOT, capture_output=True, text=True, timeout=600,
-                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    run = python(ROOT / "tests" / "train" / "ddp_driver.py", synthetic_store, tmp_path, timeout=600,
+                 env={"PYTHONPATH": str(ROOT)})
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     seen = [json.loads((tmp_path / f"rank{r}.json").read_text()) for r in range(2)]
     data = GraspDataModule(synthetic_store, SETTINGS, "critic", augment=False)
@@ -65,7 +61,7 @@ def test_two_ddp_ranks_train_on_disjoint_samples_that_make_up_each_epoch(synthet
         assert set(a) | set(b) == expected
 
 
-def test_a_two_process_ddp_run_of_the_stage(synthetic_store, tmp_path):
+def test_a_two_process_ddp_run_of_the_stage(synthetic_store, tmp_path, python):
     params = {"profile": "default", "sim": {"image_size": 32},
               "model": {"critic_widths": [2], "grasp_widths": [4, 4]},
               "train_critic": {"epochs": 2, "steps_per_epoch": 3, "batch_size": 4, "crop_px": 16, "val_fraction": 0.3,
@@ -73,9 +69,8 @@ def test_a_two_process_ddp_run_of_the_stage(synthetic_store, tmp_path):
     pfile = tmp_path / "params.yaml"
     pfile.write_text(yaml.safe_dump(params))
     out, reports = tmp_path / "critic.pt", tmp_path / "reports"
-    run = subprocess.run([sys.executable, "-m", "pipeline.train_critic", "--params", str(pfile), "--store",
-                          str(synthetic_store), "--out", str(out), "--reports", str(reports), "--no-mlflow"],
-                         cwd=ROOT, capture_output=True, text=True, timeout=600)
+    run = python("-m", "pipeline.train_critic", "--params", pfile, "--store", synthetic_store, "--out", out,
+                 "--reports", reports, "--no-mlflow", timeout=600)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     assert "GLOBAL_RANK: 1, MEMBER: 2/2" in run.stdout + run.stderr  # Lightning started the second rank
     assert out.exists()

@@ -1,0 +1,84 @@
+"""Runs commands of the tests, `python -m MODULE ARGS...`, `python -c CODE ARGS...` or `python SCRIPT ARGS...`,
+each in a child process of its own, forked from this one, which has imported the heavy third-party libraries
+(torch, escnn, lightning, ...) once.
+
+A fresh interpreter spends about 10 s on those imports on 2 cores, and the tests run dozens of stages; the command
+itself runs as Python runs it: in its own process (fresh module state, its own exit code, stdout and stderr, its
+own working directory and environment), as ``__main__``, with sys.argv and sys.path[0] as Python sets them.
+Nothing of this project (epg, pipeline) is imported here, so each child still imports those modules itself.
+
+Protocol (tests/conftest.py: the ``python`` fixture): one JSON object a line on stdin, {"module" | "code" |
+"script", "args", "cwd", "env" (the child's whole environment), "stdout", "stderr" (file paths for the child's
+output)}, answered on the server's original stdout by two JSON lines: the child's pid once it runs, then its exit
+code (negative: killed by that signal). The server ends when its stdin closes.
+"""
+
+import json
+import os
+import runpy
+import sys
+import types
+
+sys.path[0] = os.getcwd()  # as `python -m` has it (not this file's folder)
+_reply = os.fdopen(os.dup(1), "w")
+os.dup2(2, 1)  # what the libraries print to fd 1 (pybullet's banner) must not mix with the answers
+
+import cv2  # noqa: E402, F401
+import escnn.nn  # noqa: E402, F401
+import lightning  # noqa: E402, F401
+import matplotlib  # noqa: E402, F401
+import numpy  # noqa: E402, F401
+import pybullet  # noqa: E402, F401
+import torch  # noqa: E402, F401
+import yaml  # noqa: E402, F401
+import zarr  # noqa: E402, F401
+
+
+def _serve():
+    """Fork a child per command and answer with its pid and exit code; return the command in the child, None at the
+    end."""
+    for line in sys.stdin:
+        cmd = json.loads(line)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:
+            return cmd
+        _reply.write(json.dumps(pid) + "\n")
+        _reply.flush()
+        _, status = os.waitpid(pid, 0)
+        _reply.write(json.dumps(os.waitstatus_to_exitcode(status)) + "\n")
+        _reply.flush()
+    return None
+
+
+def _become(cmd: dict) -> None:
+    """In the child: the command's file descriptors, directory and environment, then run it as ``__main__``. An
+    exception or SystemExit leaves through the interpreter's own exit, as from `python ...`."""
+    _reply.close()
+    os.dup2(os.open(os.devnull, os.O_RDONLY), 0)
+    for fd, path in ((1, cmd["stdout"]), (2, cmd["stderr"])):
+        os.dup2(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644), fd)
+    os.chdir(cmd["cwd"])
+    os.environ.clear()
+    os.environ.update(cmd["env"])
+    if "module" in cmd:
+        sys.path[0] = os.getcwd()
+        sys.argv = [cmd["module"], *cmd["args"]]  # run_module sets sys.argv[0] to the module's file
+        runpy.run_module(cmd["module"], run_name="__main__", alter_sys=True)
+    elif "script" in cmd:
+        sys.path[0] = os.path.dirname(os.path.abspath(cmd["script"]))
+        sys.argv = [cmd["script"], *cmd["args"]]
+        runpy.run_path(cmd["script"], run_name="__main__")
+    else:
+        sys.path[0] = ""
+        sys.argv = ["-c", *cmd["args"]]
+        main = types.ModuleType("__main__")
+        sys.modules["__main__"] = main
+        exec(compile(cmd["code"], "<string>", "exec"), main.__dict__)
+
+
+if __name__ == "__main__":
+    command = _serve()
+    if command is not None:
+        _become(command)
