@@ -109,13 +109,14 @@ def main(argv: list[str] | None = None) -> None:
         doc["push_gain"] = push_gain(results, args.method, f"{args.method}_no_push")
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "results.json", doc)
-    metrics = _metrics(args.task, summary, doc.get("push_gain"), wall)
+    episodes = sum(len(r.get("episodes") or [r]) for r in results)
+    metrics = _metrics(args.task, summary, doc.get("push_gain"), wall, episodes)
     write_json(out / "metrics.json", metrics)
     _write_table(args.task, summary, out / "table.csv")
     _pictures(traces, sim_s, out / "pictures", es.pictures, row)
     if not args.no_mlflow:
         _log_runs(args.task, summary, settings, params)
-    print(f"[evaluate {args.task}] {wall:.0f} s; " + "; ".join(
+    print(f"[evaluate {args.task}] {wall:.0f} s, {metrics['episodes_per_s']:.2f} episodes/s; " + "; ".join(
         f"{c}: " + ", ".join(f"{k}={_headline(args.task, v)}" for k, v in by.items()) for c, by in summary.items()))
 
 
@@ -130,10 +131,12 @@ def _headline(task: str, v: dict) -> str:
     return f"{v['successes']}/{v['iterations']}"
 
 
-def _metrics(task: str, summary: dict, gain: dict | None, wall: float) -> dict:
-    """Nested metrics for `dvc metrics show` / `dvc exp show`: {config: {key: {gsr, me | dr | success}}}."""
+def _metrics(task: str, summary: dict, gain: dict | None, wall: float, episodes: int) -> dict:
+    """Nested metrics for `dvc metrics show` / `dvc exp show`: {config: {key: {gsr, me | dr | success}}}, and the
+    task's throughput: its episodes (goal: one per target; clearing: one per scene; constrained: one per
+    iteration) over its wall time (``episodes_per_s``, like ``wall_s`` a property of the run, not of its result)."""
     keys = RATES[task]
-    m: dict = {"wall_s": wall}
+    m: dict = {"wall_s": wall, "episodes_per_s": episodes / max(wall, 1e-9)}
     for config, by in summary.items():
         m[config] = {key: {k: v[k]["rate"] for k in keys} for key, v in by.items()}
         if task == "constrained":

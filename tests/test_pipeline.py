@@ -4,6 +4,7 @@ runs as `python -m pipeline.<stage>` in a process of its own (the ``python`` fix
 import json
 
 import numpy as np
+import pytest
 import yaml
 
 
@@ -86,6 +87,11 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path, python):
     goal = json.loads((reports / "evaluate/goal/results.json").read_text())
     assert set(goal["summary"]) == {"epg", "epg_no_push", "epg_depth"} and "4" in goal["push_gain"]
     assert json.loads((reports / "evaluate/goal/metrics.json").read_text())["epg"]["4"]["gsr"] is not None
+    for task in ("goal", "clearing", "constrained"):  # each task's throughput: its episodes over its wall time
+        m = json.loads((reports / "evaluate" / task / "metrics.json").read_text())
+        units = json.loads((reports / "evaluate" / task / "results.json").read_text())["units"]
+        episodes = sum(len(u.get("episodes") or [u]) for u in units)
+        assert episodes > 0 and m["episodes_per_s"] * m["wall_s"] == pytest.approx(episodes), task
     constrained = json.loads((reports / "evaluate/constrained/metrics.json").read_text())
     assert constrained["epg_no_push"]["total"] == 0  # nothing is grasped there without a push
     report = (reports / "README.md").read_text()
