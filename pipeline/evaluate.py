@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> None:
         doc["push_gain"] = push_gain(results, args.method, f"{args.method}_no_push")
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "results.json", doc)
-    episodes = sum(len(r.get("episodes") or [r]) for r in results)
+    episodes = _episodes(args.task, summary)
     metrics = _metrics(args.task, summary, doc.get("push_gain"), wall, episodes)
     write_json(out / "metrics.json", metrics)
     _write_table(args.task, summary, out / "table.csv")
@@ -129,6 +129,14 @@ def _headline(task: str, v: dict) -> str:
     if task == "clearing":
         return f"GSR {f(v['gsr'])} DR {f(v['dr'])}"
     return f"{v['successes']}/{v['iterations']}"
+
+
+EPISODES = {"goal": "targets", "clearing": "episodes", "constrained": "iterations"}
+"""What one episode of each task is, as its summary counts them: a target, a clearing scene, an iteration."""
+
+
+def _episodes(task: str, summary: dict) -> int:
+    return sum(v[EPISODES[task]] for by in summary.values() for v in by.values())
 
 
 def _metrics(task: str, summary: dict, gain: dict | None, wall: float, episodes: int) -> dict:

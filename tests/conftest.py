@@ -98,6 +98,9 @@ def python(tmp_path_factory):
     def run(*argv, cwd: str | Path = ROOT, env: dict | None = None, timeout: float | None = None
             ) -> subprocess.CompletedProcess:
         nonlocal count
+        bad = sorted(k for k in env or {} if k.startswith("PYTHON"))
+        if bad:  # read when an interpreter starts: a forked child would silently not apply them
+            raise ValueError(f"the python fixture cannot set {bad} (use subprocess with a fresh interpreter)")
         count += 1
         out, err = logs / f"{count}.out", logs / f"{count}.err"
         first, *args = (str(a) for a in argv)

@@ -13,9 +13,10 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path, python):
         "profile": "default",
         "sim": {"image_size": 32},
         "collect": {"n_scenes": 3, "min_objects": 2, "max_objects": 3, "grasps_per_mask": 6, "workers": 1},
-        # narrow nets (the chain does not depend on the width; default widths take ~5x longer to build and run)
-        "model": {"equivariant": True, "grasp_widths": [4, 8, 8], "critic_widths": [4, 8],
-                  "push_unet1_widths": [4, 8, 8], "push_unet2_widths": [4, 8, 8], "push_graph_fields": 4},
+        # narrow nets of the default depth (the chain does not depend on the width; default widths take ~5x longer
+        # to build and run)
+        "model": {"equivariant": True, "grasp_widths": [4, 4, 4, 4], "critic_widths": [4, 4, 4],
+                  "push_unet1_widths": [4, 4, 4, 4], "push_unet2_widths": [4, 4, 4, 4], "push_graph_fields": 4},
         "train_grasp": {"epochs": 2, "steps_per_epoch": 2, "batch_size": 2, "crop_px": 16,
                         "closed_loop_counts": [2], "closed_loop_scenes": 1, "val_fraction": 0.34},
         "train_critic": {"epochs": 1, "steps_per_epoch": 2, "batch_size": 4, "crop_px": 16, "val_fraction": 0.34},
@@ -87,11 +88,14 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path, python):
     goal = json.loads((reports / "evaluate/goal/results.json").read_text())
     assert set(goal["summary"]) == {"epg", "epg_no_push", "epg_depth"} and "4" in goal["push_gain"]
     assert json.loads((reports / "evaluate/goal/metrics.json").read_text())["epg"]["4"]["gsr"] is not None
-    for task in ("goal", "clearing", "constrained"):  # each task's throughput: its episodes over its wall time
+    # each task's throughput: its episodes (goal: the target episodes of its rounds, a round without targets none;
+    # clearing: one per scene; constrained: one per iteration) over its wall time
+    for task in ("goal", "clearing", "constrained"):
         m = json.loads((reports / "evaluate" / task / "metrics.json").read_text())
         units = json.loads((reports / "evaluate" / task / "results.json").read_text())["units"]
-        episodes = sum(len(u.get("episodes") or [u]) for u in units)
-        assert episodes > 0 and m["episodes_per_s"] * m["wall_s"] == pytest.approx(episodes), task
+        episodes = sum(len(u["episodes"]) for u in units) if task == "goal" else len(units)
+        assert episodes > 0
+        assert m["episodes_per_s"] * m["wall_s"] == pytest.approx(episodes), task
     constrained = json.loads((reports / "evaluate/constrained/metrics.json").read_text())
     assert constrained["epg_no_push"]["total"] == 0  # nothing is grasped there without a push
     report = (reports / "README.md").read_text()

@@ -47,8 +47,15 @@ def _start_collect(tmp_path: Path, name: str, overrides: dict | None = None) -> 
 
 
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory, python):
-    return _collect(python, tmp_path_factory.mktemp("ref"), "ref")
+def reference(tmp_path_factory):
+    """The store that the others must equal, collected by a fresh interpreter (not forked from the ``python``
+    fixture's server, like the runs compared with it): its own hash seed and global random states."""
+    folder = tmp_path_factory.mktemp("ref")
+    r = subprocess.run([sys.executable, "-m", "pipeline.collect", *_collect_args(folder, "ref", None,
+                                                                                 str(folder / "ref.zarr"))],
+                       cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return folder / "ref.zarr"
 
 
 ARRAYS = ["obs/height", "obs/label", "obs/objects", "obs/scene", "obs/step", "obs/seed", "obs/n_objects",

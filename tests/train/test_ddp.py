@@ -46,8 +46,8 @@ def test_two_ddp_ranks_train_on_disjoint_samples_that_make_up_each_epoch(synthet
     """A real 2-process DDP fit: what each rank trained on, per epoch, against the items its sampler was to give."""
     from ddp_driver import SETTINGS, fingerprint  # tests/train/ is on the path of its tests
 
-    run = python(ROOT / "tests" / "train" / "ddp_driver.py", synthetic_store, tmp_path, timeout=600,
-                 env={"PYTHONPATH": str(ROOT)})
+    # the project is importable through its editable install (no PYTHONPATH: the fixture's children cannot apply it)
+    run = python(ROOT / "tests" / "train" / "ddp_driver.py", synthetic_store, tmp_path, timeout=600)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     seen = [json.loads((tmp_path / f"rank{r}.json").read_text()) for r in range(2)]
     data = GraspDataModule(synthetic_store, SETTINGS, "critic", augment=False)
