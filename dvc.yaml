@@ -499,13 +499,17 @@ stages:
           cache: false
 
   train_baseline_xu2021:  # Xu et al. 2021, trained in our simulator (epg/baselines/train.py)
-    cmd: python -m pipeline.train_baseline --method xu2021 --out data/models/baselines/xu2021.pt --reports reports/baselines/xu2021
+    cmd: python -m pipeline.train_baseline --method xu2021 --store data/grasps.zarr --out data/models/baselines/xu2021.pt --reports reports/baselines/xu2021
     deps:
+      - data/grasps.zarr
       - epg/action_space.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
       - epg/baselines/settings.py
       - epg/baselines/train.py
+      - epg/baselines/warm_start.py
+      - epg/data/location.py
+      - epg/data/store.py
       - epg/devices.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
@@ -561,6 +565,9 @@ stages:
       - baselines.min_objects
       - baselines.max_objects
       - baselines.replay_size
+      - baselines.warm_start_steps
+      - baselines.warm_start_batch
+      - baselines.warm_start_lr
       - baselines.seed
       - baselines.threads
     outs:
@@ -577,13 +584,17 @@ stages:
           cache: false
 
   train_baseline_wang2022:  # Wang et al. 2022, trained in our simulator (epg/baselines/train.py)
-    cmd: python -m pipeline.train_baseline --method wang2022 --out data/models/baselines/wang2022.pt --reports reports/baselines/wang2022
+    cmd: python -m pipeline.train_baseline --method wang2022 --store data/grasps.zarr --out data/models/baselines/wang2022.pt --reports reports/baselines/wang2022
     deps:
+      - data/grasps.zarr
       - epg/action_space.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
       - epg/baselines/settings.py
       - epg/baselines/train.py
+      - epg/baselines/warm_start.py
+      - epg/data/location.py
+      - epg/data/store.py
       - epg/devices.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
@@ -639,6 +650,9 @@ stages:
       - baselines.min_objects
       - baselines.max_objects
       - baselines.replay_size
+      - baselines.warm_start_steps
+      - baselines.warm_start_batch
+      - baselines.warm_start_lr
       - baselines.seed
       - baselines.threads
     outs:

@@ -153,6 +153,9 @@ baselines:
   max_objects: 15
   replay_size: 500
   mixed_push_steps: 150
+  warm_start_steps: 0
+  warm_start_batch: 8
+  warm_start_lr: 0.001
   seed: 0
   threads: 2
 executor:

@@ -27,7 +27,7 @@ NAMES = {"xu2021": "Xu et al. 2021", "wang2022": "Wang et al. 2022"}
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = stage_parser(__doc__, out=None, reports=None)
+    ap = stage_parser(__doc__, out=None, reports=None, store="data/grasps.zarr")
     ap.add_argument("--method", required=True, choices=METHODS)
     args = ap.parse_args(argv)
     out = Path(args.out or f"data/models/baselines/{args.method}.pt")
@@ -50,6 +50,7 @@ def main(argv: list[str] | None = None) -> None:
                 mlflow.log_metrics({k: float(v) for k, v in row.items() if isinstance(v, float) and np.isfinite(v)},
                                    step=len(history_rows))
 
+        warm = _warm_start(nets, args.store, bs, sim.space) if bs.warm_start_steps else {}
         history_rows: list[dict] = []
         trainer = BaselineTrainer(sim, nets, bs, sim_s.push_distance_m, reach, np.random.default_rng(bs.seed),
                                   SimMasks())
@@ -58,7 +59,41 @@ def main(argv: list[str] | None = None) -> None:
         reports.mkdir(parents=True, exist_ok=True)
         _write_curve(history, reports / "curve.csv")
         plot_baseline_curves(history, reports / "curve.png", NAMES[args.method])
-        finish(f"train_baseline {args.method}", run, _metrics(history), reports, settings, artifacts=(out,))
+        finish(f"train_baseline {args.method}", run, {**warm, **_metrics(history)}, reports, settings,
+               artifacts=(out,))
+
+
+def _warm_start(nets: BaselineNets, store_path: str, bs: BaselineSettings, space) -> dict:
+    """``baselines.warm_start_steps`` supervised steps of the grasp net on the store's trials of all scenes but
+    every tenth, whose trials measure how well the net then ranks grasps (``warm_start_val_auc``, 0.5: chance).
+    Its own random stream: the online stages draw as they would without it."""
+    from epg.baselines.warm_start import GraspTrials, ranking_auc, warm_start_grasp
+    from epg.data.store import GraspStore, StoreError
+
+    try:
+        store = GraspStore(store_path)
+    except (FileNotFoundError, StoreError) as e:
+        raise SystemExit(f"baselines.warm_start_steps = {bs.warm_start_steps} needs the grasp store: {e} "
+                         f"(run `dvc repro collect`, or set baselines.warm_start_steps: 0)") from e
+    trials = GraspTrials(store)
+    scene = store.load("obs/scene")[trials.obs]
+    val, train = np.flatnonzero(scene % 10 == 0), np.flatnonzero(scene % 10 != 0)
+    rng = np.random.default_rng([bs.seed, 1])
+    val = val[rng.permutation(len(val))[:2000]]  # enough for the AUC's second decimal
+    before = ranking_auc(nets, trials, space, val)
+    history = warm_start_grasp(nets, trials, space, bs.warm_start_steps, bs.warm_start_batch, bs.warm_start_lr,
+                               bs.weight_decay, rng, among=train if len(train) else None)
+    after = ranking_auc(nets, trials, space, val)
+    print(f"[train_baseline] warm start: {len(history)} steps on {len(train)} trials; held-out ranking AUC "
+          f"{before:.3f} -> {after:.3f} ({len(val)} trials)")
+    tail = history[-max(1, len(history) // 10):]
+
+    def finite(v: float) -> float | None:  # no AUC where the held-out trials hold one outcome only
+        return v if np.isfinite(v) else None
+
+    return {"warm_start_steps": len(history), "warm_start_val_auc_before": finite(before),
+            "warm_start_val_auc": finite(after),
+            "warm_start_loss_last_tenth": float(np.mean([h["loss"] for h in tail]))}
 
 
 def _metrics(history: list[dict]) -> dict:

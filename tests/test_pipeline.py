@@ -27,7 +27,7 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path, python):
         "evaluate": {"object_counts": [4], "seeds": 1, "targets_per_seed": 4, "constrained_cases": [1],
                      "constrained_iterations": 1, "pictures": 1, "workers": 1},
         "baselines": {"steps": 6, "grasp_fraction": 0.5, "push_fraction": 0.34, "alternate_every": 1,
-                      "min_objects": 3, "max_objects": 4, "mixed_push_steps": 2},
+                      "min_objects": 3, "max_objects": 4, "mixed_push_steps": 2, "warm_start_steps": 3},
     }
     pfile = tmp_path / "params.yaml"
     pfile.write_text(yaml.safe_dump(params))
@@ -105,6 +105,9 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path, python):
         assert heading in report, heading
     xu = json.loads((reports / "baselines/xu2021/metrics.json").read_text())
     assert xu["actions"] == 6 and xu["grasps"] >= 3
+    # the warm start ran first (its AUC is tested in tests/train/test_baseline_warm_start.py; the tiny store's
+    # held-out scene may hold one outcome only)
+    assert xu["warm_start_steps"] == 3 and xu["warm_start_loss_last_tenth"] >= 0
     twin = yaml.safe_load((reports / "twins/train_push/params.yaml").read_text())
     assert twin["model"]["equivariant"] is False
     rows = json.loads((reports / "evaluate/wang2022/clearing/results.json").read_text())
@@ -120,8 +123,8 @@ def _other_rows(run, python, tmp_path, pfile, store, reports):
     """The stages of the baselines, the mixed rows and the non-equivariant row (as dvc.yaml chains them)."""
     b = tmp_path / "baselines"
     for method in ("xu2021", "wang2022"):
-        run("pipeline.train_baseline", "--method", method, "--out", str(b / f"{method}.pt"), "--reports",
-            str(reports / "baselines" / method))
+        run("pipeline.train_baseline", "--method", method, "--store", str(store), "--out", str(b / f"{method}.pt"),
+            "--reports", str(reports / "baselines" / method))
     run("pipeline.train_push_baseline_grasp", "--grasp", str(b / "wang2022.pt"), "--out", str(b / "pw.pt"),
         "--reports", str(reports / "baselines/pushnet_wang_grasp"))
     t = tmp_path / "twins"
@@ -149,3 +152,11 @@ def _other_rows(run, python, tmp_path, pfile, store, reports):
 def test_stage_reports_a_missing_store_clearly(tmp_path, python):
     r = python("-m", "pipeline.train_grasp", "--store", str(tmp_path / "none.zarr"), "--no-mlflow")
     assert r.returncode != 0 and "no grasp store" in r.stderr and "dvc repro collect" in r.stderr
+    # a baseline's warm start needs the store; without a warm start (the default) it is not read
+    pfile = tmp_path / "params.yaml"
+    pfile.write_text(yaml.safe_dump({"baselines": {"warm_start_steps": 1}}))
+    r = python("-m", "pipeline.train_baseline", "--method", "xu2021", "--store", str(tmp_path / "none.zarr"),
+               "--params", str(pfile), "--out", str(tmp_path / "xu.pt"), "--reports", str(tmp_path / "xu"),
+               "--no-mlflow")
+    assert r.returncode != 0 and "baselines.warm_start_steps = 1 needs the grasp store" in r.stderr, r.stderr[-2000:]
+    assert not (tmp_path / "xu.pt").exists()

@@ -51,6 +51,13 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
     mixed_push_steps: int = 150  # our bandit's steps against Wang's grasp module (EPG's own: push.steps, 900)
     """Bandit steps of our PushNet against Wang's grasp module (the "Wang (grasp) + ours (push)" row); EPG's own
     PushNet gets ``push.steps``."""
+    warm_start_steps: int = 0  # supervised steps on the grasp store's trials first (0: none, as the default run)
+    """Supervised steps of the grasp net on the grasp store's labelled trials before the online stages
+    (``epg.baselines.warm_start``), standing in for the originals' ImageNet-pretrained trunks and Xu's
+    pretrained explorer, which cannot be downloaded here. 0: none (the committed default run's baselines); a
+    difference from both papers when on."""
+    warm_start_batch: int = 8
+    warm_start_lr: float = 1.0e-3
     seed: int = 0
     threads: int = 2
 
@@ -67,6 +74,9 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
             raise ValueError(f"need 1 <= min_objects <= max_objects (got {self.min_objects}, {self.max_objects})")
         if self.mixed_push_steps < 0:
             raise ValueError(f"mixed_push_steps must be >= 0 (got {self.mixed_push_steps})")
+        if self.warm_start_steps < 0 or self.warm_start_batch < 1 or self.warm_start_lr <= 0:
+            raise ValueError(f"warm_start_steps must be >= 0, warm_start_batch >= 1 and warm_start_lr > 0 (got "
+                             f"{self.warm_start_steps}, {self.warm_start_batch}, {self.warm_start_lr})")
         if self.alternate_every < 1 or self.replay_size < 1 or self.max_pushes < 0 or self.stale_actions < 1:
             raise ValueError("alternate_every, replay_size and stale_actions must be >= 1, max_pushes >= 0")
         return self

@@ -54,8 +54,10 @@ ROWS = {
 def _baseline(method: str) -> Stage:
     reports = f"reports/baselines/{method}"
     return Stage(f"train_baseline_{method}", "pipeline.train_baseline",
-                 ("--method", method, "--out", f"data/models/baselines/{method}.pt", "--reports", reports),
+                 ("--method", method, "--store", "data/grasps.zarr", "--out", f"data/models/baselines/{method}.pt",
+                  "--reports", reports),
                  ("sim", "push.reach_m", Keys("baselines", but=("mixed_push_steps",))),
+                 data=("data/grasps.zarr",),  # the warm start's trials (baselines.warm_start_steps)
                  outs=(f"data/models/baselines/{method}.pt",),
                  reports=(f"{reports}/settings.json", f"{reports}/curve.png"), metrics=(f"{reports}/metrics.json",),
                  plots=(f"{reports}/curve.csv",),

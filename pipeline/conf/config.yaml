@@ -147,6 +147,9 @@ baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulato
   max_objects: 15
   replay_size: 500
   mixed_push_steps: 150    # our bandit's steps against Wang's grasp module (EPG's own: push.steps, 900)
+  warm_start_steps: 0      # supervised steps on the grasp store's trials first (0: none, as the default run)
+  warm_start_batch: 8
+  warm_start_lr: 0.001
   seed: 0
   threads: 2
 

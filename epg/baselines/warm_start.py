@@ -1,0 +1,100 @@
+"""A supervised warm start of a baseline's grasp net on the grasp store that EPG's GraspNet learns from.
+
+It stands in for what the originals start from and we cannot download here: ImageNet-pretrained DenseNet-121
+trunks (Xu et al. 2021 and Wang et al. 2022) and Xu's pretrained goal-agnostic grasp net that guides exploration.
+Each labelled grasp trial of the store is a goal-conditioned sample: the observation's height map, the mask of the
+object the grasp was tried on as the goal (the goal channel, for nets that read one), the grasp's orientation
+channel and pixel, and its outcome (1: that object was lifted). The loss is the online training's (Huber of the Q
+value of the chosen action against its target, ``epg.baselines.train.QLearner``), so Q keeps its meaning there
+(the chance of lifting the goal) and the decision threshold applies to it unchanged.
+
+A difference from both papers (their nets start from ImageNet features, not from grasp trials of our simulator);
+not wired into ``train_baseline`` yet.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from epg.action_space import ActionSpace
+from epg.baselines.nets import BaselineNets
+from epg.baselines.network import GoalQNet
+from epg.data.store import GraspStore
+
+
+class GraspTrials:
+    """The store's labelled grasps as goal-conditioned samples, every observation in memory (the default store:
+    about 240 height maps of 128 x 128)."""
+
+    def __init__(self, store: GraspStore):
+        self.obs = store.load("grasp/obs").astype(np.int64)
+        self.target = store.load("grasp/target").astype(np.int64)
+        self.index = store.load("grasp/index").astype(np.int64)  # orientation channel, row, column
+        self.success = store.load("grasp/label").astype(np.float32)
+        self.height = store.load("obs/height")
+        self.label = store.load("obs/label")
+        if not len(self.obs):
+            raise ValueError(f"{store.path}: the grasp store holds no labelled grasps to warm start from")
+
+    def __len__(self) -> int:
+        return len(self.obs)
+
+    def batch(self, pick: np.ndarray, nets: BaselineNets) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(net input (B, 2, H, W), the actions (B, 3), the outcomes (B,)) of the samples ``pick``."""
+        o = self.obs[pick]
+        goal = np.stack([nets.goal_channel(self.label[i] == t) for i, t in zip(o, self.target[pick], strict=True)])
+        x = GoalQNet.inputs(torch.from_numpy(self.height[o].astype(np.float32)),
+                            torch.from_numpy(goal.astype(np.float32)))
+        return x, torch.from_numpy(self.index[pick]), torch.from_numpy(self.success[pick])
+
+
+def grasp_q(net: GoalQNet, x: torch.Tensor, actions: torch.Tensor, space: ActionSpace) -> torch.Tensor:
+    """Q of each sample's action: the map at its orientation, read at its pixel."""
+    maps = net(x, actions[:, 0].to(torch.float32) * space.grasp_step_rad)
+    return maps[torch.arange(len(x)), actions[:, 1], actions[:, 2]]
+
+
+def warm_start_grasp(nets: BaselineNets, trials: GraspTrials, space: ActionSpace, steps: int, batch_size: int,
+                     lr: float, weight_decay: float, rng: np.random.Generator, among: np.ndarray | None = None,
+                     on_step: Callable[[dict], None] | None = None) -> list[dict]:
+    """``steps`` Adam steps of the grasp net on random batches of the store's trials (``among``: only these
+    trials, e.g. all but a validation share); returns one row per step (``step``, ``loss``). The net is left in
+    eval mode, as the online training expects it between updates."""
+    if steps < 0 or batch_size < 1:
+        raise ValueError(f"warm start: steps must be >= 0 and batch_size >= 1 (got {steps}, {batch_size})")
+    among = np.arange(len(trials)) if among is None else np.asarray(among)
+    if not len(among):
+        raise ValueError("warm start: no trials to train on (among is empty)")
+    net = nets.grasp
+    opt = torch.optim.Adam(net.parameters(), lr=lr, weight_decay=weight_decay, betas=(0.9, 0.99))
+    history = []
+    for step in range(steps):
+        x, actions, y = trials.batch(among[rng.integers(len(among), size=batch_size)], nets)
+        net.train()
+        loss = F.smooth_l1_loss(grasp_q(net, x, actions, space), y)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        row = {"step": step + 1, "loss": float(loss.detach())}
+        history.append(row)
+        if on_step is not None:
+            on_step(row)
+    net.eval()
+    return history
+
+
+@torch.no_grad()
+def ranking_auc(nets: BaselineNets, trials: GraspTrials, space: ActionSpace, pick: np.ndarray) -> float:
+    """How well the grasp net's Q ranks the trials ``pick``: the chance that a random success has a higher Q than a
+    random failure (0.5: no better than chance; nan without both outcomes)."""
+    nets.grasp.eval()
+    x, actions, y = trials.batch(pick, nets)
+    q = grasp_q(nets.grasp, x, actions, space).numpy()
+    pos, neg = q[y.numpy() > 0.5], q[y.numpy() <= 0.5]
+    if not len(pos) or not len(neg):
+        return float("nan")
+    return float((pos[:, None] > neg[None, :]).mean() + 0.5 * (pos[:, None] == neg[None, :]).mean())
