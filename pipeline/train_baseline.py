@@ -84,7 +84,8 @@ def _warm_start(nets: BaselineNets, store_path: str, bs: BaselineSettings, space
     history = warm_start_grasp(nets, trials, space, bs.warm_start_steps, bs.warm_start_batch, bs.warm_start_lr,
                                bs.weight_decay, rng, among=train if len(train) else None)
     after = ranking_auc(nets, trials, space, val)
-    print(f"[train_baseline] warm start: {len(history)} steps on {len(train)} trials; held-out ranking AUC "
+    print(f"[train_baseline] warm start: {len(history)} steps on {len(train)} trials ({trials.dropped} outside the "
+          f"image left out); held-out ranking AUC "
           f"{before:.3f} -> {after:.3f} ({len(val)} trials)")
     tail = history[-max(1, len(history) // 10):]
 

@@ -31,12 +31,18 @@ class GraspTrials:
     about 240 height maps of 128 x 128)."""
 
     def __init__(self, store: GraspStore):
-        self.obs = store.load("grasp/obs").astype(np.int64)
-        self.target = store.load("grasp/target").astype(np.int64)
-        self.index = store.load("grasp/index").astype(np.int64)  # orientation channel, row, column
-        self.success = store.load("grasp/label").astype(np.float32)
         self.height = store.load("obs/height")
         self.label = store.load("obs/label")
+        index = store.load("grasp/index").astype(np.int64)  # orientation channel, row, column
+        # a grasp centre drawn near the border (a mask pixel plus noise) can lie outside the image, where a Q map
+        # has no pixel: not a sample
+        h, w = self.height.shape[-2:]
+        keep = (index[:, 1] >= 0) & (index[:, 1] < h) & (index[:, 2] >= 0) & (index[:, 2] < w) & (index[:, 0] >= 0)
+        self.dropped = int((~keep).sum())
+        self.index = index[keep]
+        self.obs = store.load("grasp/obs").astype(np.int64)[keep]
+        self.target = store.load("grasp/target").astype(np.int64)[keep]
+        self.success = store.load("grasp/label").astype(np.float32)[keep]
         if not len(self.obs):
             raise ValueError(f"{store.path}: the grasp store holds no labelled grasps to warm start from")
 

@@ -39,3 +39,25 @@ def test_the_warm_start_names_bad_settings(synthetic_store):
         warm_start_grasp(nets, trials, space, 1, 0, 1e-3, 0.0, np.random.default_rng(0))
     with pytest.raises(ValueError, match="among is empty"):
         warm_start_grasp(nets, trials, space, 1, 4, 1e-3, 0.0, np.random.default_rng(0), among=np.array([], int))
+
+
+class _Store:
+    """The arrays GraspTrials reads, as a store's ``load`` gives them."""
+
+    def __init__(self, arrays: dict):
+        self.arrays, self.path = arrays, "fake.zarr"
+
+    def load(self, name: str) -> np.ndarray:
+        return self.arrays[name]
+
+
+def test_trials_whose_pixel_lies_outside_the_image_are_left_out():
+    """A grasp centre drawn near the border (mask pixel plus 4 mm noise) can land outside the image, where a Q map
+    has no pixel: such trials are not samples (the default store holds some at row 130 of 128)."""
+    index = np.array([[0, 5, 5], [3, 130, 7], [2, 7, -1], [17, 31, 31]], np.int16)
+    store = _Store({"grasp/obs": np.zeros(4, np.int32), "grasp/target": np.ones(4, np.uint8), "grasp/index": index,
+                    "grasp/label": np.array([1, 0, 1, 0], np.uint8), "obs/height": np.zeros((1, SIZE, SIZE), np.float32),
+                    "obs/label": np.ones((1, SIZE, SIZE), np.uint8)})
+    trials = GraspTrials(store)
+    assert len(trials) == 2 and trials.dropped == 2
+    assert trials.index.tolist() == [[0, 5, 5], [17, 31, 31]] and trials.success.tolist() == [1, 0]
