@@ -56,7 +56,8 @@ def test_trials_whose_pixel_lies_outside_the_image_are_left_out():
     has no pixel: such trials are not samples (the default store holds some at row 130 of 128)."""
     index = np.array([[0, 5, 5], [3, 130, 7], [2, 7, -1], [17, 31, 31]], np.int16)
     store = _Store({"grasp/obs": np.zeros(4, np.int32), "grasp/target": np.ones(4, np.uint8), "grasp/index": index,
-                    "grasp/label": np.array([1, 0, 1, 0], np.uint8), "obs/height": np.zeros((1, SIZE, SIZE), np.float32),
+                    "grasp/label": np.array([1, 0, 1, 0], np.uint8),
+                    "obs/height": np.zeros((1, SIZE, SIZE), np.float32),
                     "obs/label": np.ones((1, SIZE, SIZE), np.uint8)})
     trials = GraspTrials(store)
     assert len(trials) == 2 and trials.dropped == 2
