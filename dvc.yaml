@@ -541,6 +541,7 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
+      - epg/train/metrics.py
       - epg/train/push_settings.py
       - epg/train/seeding.py
       - pipeline/common.py
@@ -626,6 +627,7 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
+      - epg/train/metrics.py
       - epg/train/push_settings.py
       - epg/train/seeding.py
       - pipeline/common.py

@@ -109,8 +109,7 @@ def main(argv: list[str] | None = None) -> None:
         doc["push_gain"] = push_gain(results, args.method, f"{args.method}_no_push")
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "results.json", doc)
-    episodes = _episodes(args.task, summary)
-    metrics = _metrics(args.task, summary, doc.get("push_gain"), wall, episodes)
+    metrics = _metrics(args.task, summary, doc.get("push_gain"), wall)
     write_json(out / "metrics.json", metrics)
     _write_table(args.task, summary, out / "table.csv")
     _pictures(traces, sim_s, out / "pictures", es.pictures, row)
@@ -135,15 +134,12 @@ EPISODES = {"goal": "targets", "clearing": "episodes", "constrained": "iteration
 """What one episode of each task is, as its summary counts them: a target, a clearing scene, an iteration."""
 
 
-def _episodes(task: str, summary: dict) -> int:
-    return sum(v[EPISODES[task]] for by in summary.values() for v in by.values())
-
-
-def _metrics(task: str, summary: dict, gain: dict | None, wall: float, episodes: int) -> dict:
+def _metrics(task: str, summary: dict, gain: dict | None, wall: float) -> dict:
     """Nested metrics for `dvc metrics show` / `dvc exp show`: {config: {key: {gsr, me | dr | success}}}, and the
     task's throughput: its episodes (goal: one per target; clearing: one per scene; constrained: one per
     iteration) over its wall time (``episodes_per_s``, like ``wall_s`` a property of the run, not of its result)."""
     keys = RATES[task]
+    episodes = sum(v[EPISODES[task]] for by in summary.values() for v in by.values())
     m: dict = {"wall_s": wall, "episodes_per_s": episodes / max(wall, 1e-9)}
     for config, by in summary.items():
         m[config] = {key: {k: v[k]["rate"] for k in keys} for key, v in by.items()}

@@ -85,8 +85,7 @@ def _warm_start(nets: BaselineNets, store_path: str, bs: BaselineSettings, space
                                bs.weight_decay, rng, among=train if len(train) else None)
     after = ranking_auc(nets, trials, space, val)
     print(f"[train_baseline] warm start: {len(history)} steps on {len(train)} trials ({trials.dropped} outside the "
-          f"image left out); held-out ranking AUC "
-          f"{before:.3f} -> {after:.3f} ({len(val)} trials)")
+          f"image left out); held-out ranking AUC {before:.3f} -> {after:.3f} ({len(val)} trials)")
     tail = history[-max(1, len(history) // 10):]
 
     def finite(v: float) -> float | None:  # no AUC where the held-out trials hold one outcome only

@@ -8,13 +8,11 @@ channel and pixel, and its outcome (1: that object was lifted). The loss is the 
 value of the chosen action against its target, ``epg.baselines.train.QLearner``), so Q keeps its meaning there
 (the chance of lifting the goal) and the decision threshold applies to it unchanged.
 
-A difference from both papers (their nets start from ImageNet features, not from grasp trials of our simulator);
-not wired into ``train_baseline`` yet.
+A difference from both papers (their nets start from ImageNet features, not from grasp trials of our simulator).
+``pipeline.train_baseline`` runs it before the online stages when ``baselines.warm_start_steps`` > 0.
 """
 
 from __future__ import annotations
-
-from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -24,6 +22,9 @@ from epg.action_space import ActionSpace
 from epg.baselines.nets import BaselineNets
 from epg.baselines.network import GoalQNet
 from epg.data.store import GraspStore
+from epg.train.metrics import roc_auc
+
+EVAL_CHUNK = 64  # trials per forward pass when scoring (a batch of thousands would hold gigabytes of activations)
 
 
 class GraspTrials:
@@ -65,8 +66,8 @@ def grasp_q(net: GoalQNet, x: torch.Tensor, actions: torch.Tensor, space: Action
 
 
 def warm_start_grasp(nets: BaselineNets, trials: GraspTrials, space: ActionSpace, steps: int, batch_size: int,
-                     lr: float, weight_decay: float, rng: np.random.Generator, among: np.ndarray | None = None,
-                     on_step: Callable[[dict], None] | None = None) -> list[dict]:
+                     lr: float, weight_decay: float, rng: np.random.Generator,
+                     among: np.ndarray | None = None) -> list[dict]:
     """``steps`` Adam steps of the grasp net on random batches of the store's trials (``among``: only these
     trials, e.g. all but a validation share); returns one row per step (``step``, ``loss``). The net is left in
     eval mode, as the online training expects it between updates."""
@@ -85,22 +86,19 @@ def warm_start_grasp(nets: BaselineNets, trials: GraspTrials, space: ActionSpace
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
-        row = {"step": step + 1, "loss": float(loss.detach())}
-        history.append(row)
-        if on_step is not None:
-            on_step(row)
+        history.append({"step": step + 1, "loss": float(loss.detach())})
     net.eval()
     return history
 
 
 @torch.no_grad()
 def ranking_auc(nets: BaselineNets, trials: GraspTrials, space: ActionSpace, pick: np.ndarray) -> float:
-    """How well the grasp net's Q ranks the trials ``pick``: the chance that a random success has a higher Q than a
-    random failure (0.5: no better than chance; nan without both outcomes)."""
+    """How well the grasp net's Q ranks the trials ``pick`` (``roc_auc``: 0.5 is chance; nan without both
+    outcomes)."""
     nets.grasp.eval()
-    x, actions, y = trials.batch(pick, nets)
-    q = grasp_q(nets.grasp, x, actions, space).numpy()
-    pos, neg = q[y.numpy() > 0.5], q[y.numpy() <= 0.5]
-    if not len(pos) or not len(neg):
-        return float("nan")
-    return float((pos[:, None] > neg[None, :]).mean() + 0.5 * (pos[:, None] == neg[None, :]).mean())
+    q, y = [], []
+    for i in range(0, len(pick), EVAL_CHUNK):
+        x, actions, outcome = trials.batch(pick[i:i + EVAL_CHUNK], nets)
+        q.append(grasp_q(nets.grasp, x, actions, space).numpy())
+        y.append(outcome.numpy() > 0.5)
+    return roc_auc(np.concatenate(q), np.concatenate(y)) if q else float("nan")
