@@ -20,6 +20,7 @@ stages:
       - epg/models/factory.py
       - epg/models/graph_attention.py
       - epg/models/graspnet.py
+      - epg/models/inputs.py
       - epg/models/pushnet.py
       - epg/models/twins.py
       - epg/models/unet.py
@@ -229,14 +230,12 @@ stages:
       - epg/train/push_settings.py
       - epg/train/push_train.py
       - epg/train/seeding.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/params.py
       - pipeline/train_push.py
     params:
       - sim
       - model
-      - train_critic.crop_px
       - push.max
       - push.steps
       - push.epsilon_start
@@ -448,7 +447,6 @@ stages:
       - epg/train/push_settings.py
       - epg/train/push_train.py
       - epg/train/seeding.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/params.py
       - pipeline/train_push.py
@@ -456,7 +454,6 @@ stages:
     params:
       - sim
       - model
-      - train_critic.crop_px
       - push.max
       - push.steps
       - push.epsilon_start
@@ -503,14 +500,17 @@ stages:
     deps:
       - data/grasps.zarr
       - epg/action_space.py
+      - epg/baselines/gate.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
+      - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/baselines/train.py
       - epg/baselines/warm_start.py
       - epg/data/location.py
       - epg/data/store.py
       - epg/devices.py
+      - epg/evaluation/push_gain.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
@@ -524,6 +524,7 @@ stages:
       - epg/models/pushnet.py
       - epg/models/twins.py
       - epg/models/unet.py
+      - epg/policy/decision.py
       - epg/policy/episodes.py
       - epg/policy/grasp_module.py
       - epg/policy/grasping.py
@@ -569,6 +570,13 @@ stages:
       - baselines.warm_start_steps
       - baselines.warm_start_batch
       - baselines.warm_start_lr
+      - baselines.warm_start_crop_px
+      - baselines.wang_goal_input
+      - baselines.wang_relaxed_grasp
+      - baselines.gate_targets
+      - baselines.gate_min_objects
+      - baselines.gate_max_objects
+      - baselines.calibration_success
       - baselines.seed
       - baselines.threads
     outs:
@@ -589,14 +597,17 @@ stages:
     deps:
       - data/grasps.zarr
       - epg/action_space.py
+      - epg/baselines/gate.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
+      - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/baselines/train.py
       - epg/baselines/warm_start.py
       - epg/data/location.py
       - epg/data/store.py
       - epg/devices.py
+      - epg/evaluation/push_gain.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
@@ -610,6 +621,7 @@ stages:
       - epg/models/pushnet.py
       - epg/models/twins.py
       - epg/models/unet.py
+      - epg/policy/decision.py
       - epg/policy/episodes.py
       - epg/policy/grasp_module.py
       - epg/policy/grasping.py
@@ -655,6 +667,13 @@ stages:
       - baselines.warm_start_steps
       - baselines.warm_start_batch
       - baselines.warm_start_lr
+      - baselines.warm_start_crop_px
+      - baselines.wang_goal_input
+      - baselines.wang_relaxed_grasp
+      - baselines.gate_targets
+      - baselines.gate_min_objects
+      - baselines.gate_max_objects
+      - baselines.calibration_success
       - baselines.seed
       - baselines.threads
     outs:
@@ -720,7 +739,6 @@ stages:
       - epg/train/push_settings.py
       - epg/train/push_train.py
       - epg/train/seeding.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/params.py
       - pipeline/train_push.py
@@ -807,13 +825,11 @@ stages:
       - epg/sim/objects.py
       - epg/tracking.py
       - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/evaluate.py
       - pipeline/params.py
     params:
       - sim
-      - train_critic.crop_px
       - push.max
       - push.tau
       - push.reach_m
@@ -885,13 +901,11 @@ stages:
       - epg/sim/objects.py
       - epg/tracking.py
       - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/evaluate.py
       - pipeline/params.py
     params:
       - sim
-      - train_critic.crop_px
       - push.max
       - push.tau
       - push.reach_m
@@ -965,13 +979,11 @@ stages:
       - epg/sim/objects.py
       - epg/tracking.py
       - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/evaluate.py
       - pipeline/params.py
     params:
       - sim
-      - train_critic.crop_px
       - push.max
       - push.tau
       - push.reach_m
@@ -1044,13 +1056,11 @@ stages:
       - epg/sim/objects.py
       - epg/tracking.py
       - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/evaluate.py
       - pipeline/params.py
     params:
       - sim
-      - train_critic.crop_px
       - push.max
       - push.tau
       - push.reach_m
@@ -1127,13 +1137,11 @@ stages:
       - epg/sim/objects.py
       - epg/tracking.py
       - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/evaluate.py
       - pipeline/params.py
     params:
       - sim
-      - train_critic.crop_px
       - push.max
       - push.tau
       - push.reach_m
@@ -1212,13 +1220,11 @@ stages:
       - epg/sim/objects.py
       - epg/tracking.py
       - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/evaluate.py
       - pipeline/params.py
     params:
       - sim
-      - train_critic.crop_px
       - push.max
       - push.tau
       - push.reach_m
@@ -1292,13 +1298,11 @@ stages:
       - epg/sim/objects.py
       - epg/tracking.py
       - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/evaluate.py
       - pipeline/params.py
     params:
       - sim
-      - train_critic.crop_px
       - push.max
       - push.tau
       - push.reach_m
@@ -1375,13 +1379,11 @@ stages:
       - epg/sim/objects.py
       - epg/tracking.py
       - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/evaluate.py
       - pipeline/params.py
     params:
       - sim
-      - train_critic.crop_px
       - push.max
       - push.tau
       - push.reach_m
@@ -1460,13 +1462,11 @@ stages:
       - epg/sim/objects.py
       - epg/tracking.py
       - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/evaluate.py
       - pipeline/params.py
     params:
       - sim
-      - train_critic.crop_px
       - push.max
       - push.tau
       - push.reach_m
@@ -1541,13 +1541,11 @@ stages:
       - epg/sim/objects.py
       - epg/tracking.py
       - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/evaluate.py
       - pipeline/params.py
     params:
       - sim
-      - train_critic.crop_px
       - push.max
       - push.tau
       - push.reach_m
@@ -1625,13 +1623,11 @@ stages:
       - epg/sim/objects.py
       - epg/tracking.py
       - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/evaluate.py
       - pipeline/params.py
     params:
       - sim
-      - train_critic.crop_px
       - push.max
       - push.tau
       - push.reach_m
@@ -1703,13 +1699,11 @@ stages:
       - epg/sim/objects.py
       - epg/tracking.py
       - epg/train/push_settings.py
-      - epg/train/settings.py
       - pipeline/common.py
       - pipeline/evaluate.py
       - pipeline/params.py
     params:
       - sim
-      - train_critic.crop_px
       - push.max
       - push.tau
       - push.reach_m

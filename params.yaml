@@ -153,9 +153,16 @@ baselines:
   max_objects: 15
   replay_size: 500
   mixed_push_steps: 150
-  warm_start_steps: 0
-  warm_start_batch: 8
+  warm_start_steps: 2000
+  warm_start_batch: 16
   warm_start_lr: 0.001
+  warm_start_crop_px: 64
+  wang_goal_input: false
+  wang_relaxed_grasp: false
+  gate_targets: 150
+  gate_min_objects: 10
+  gate_max_objects: 25
+  calibration_success: 0.8
   seed: 0
   threads: 2
 executor:

@@ -179,14 +179,13 @@ def act(args) -> dict:
     import torch
 
     from epg.action_space import ActionSpace
-    from epg.models.checkpoint import export_for_inference, load_checkpoint
+    from epg.models.checkpoint import critic_crop_px, export_for_inference, load_checkpoint
     from epg.policy.decision import PushGraspPolicy
     from epg.policy.grasp_module import EPGGraspModule
     from epg.sim.camera import Observation
     from epg.sim.config import SimSettings
     from epg.sim.masks import DepthEdgeMasks
     from epg.train.push_settings import PushSettings
-    from epg.train.settings import CriticTrainSettings
     from pipeline.params import load_params, section
 
     if args.pixel_size_m <= 0 or args.pixel_size_m > 0.05:
@@ -196,10 +195,10 @@ def act(args) -> dict:
                          f"nets (or run from the repository root)")
     params = load_params(args.params)
     sim_s, ps = section(params, "sim", SimSettings), section(params, "push", PushSettings)
-    crop = section(params, "train_critic", CriticTrainSettings).crop_px
     for name in DEFAULT_MODELS:
         if not Path(getattr(args, name)).exists():
             raise InputError(f"--{name} {getattr(args, name)}: no checkpoint; train with `dvc repro` first")
+    crop = critic_crop_px(args.criticnet)  # the crop CriticNet was trained on
     torch.set_num_threads(2)
     nets = {name: export_for_inference(load_checkpoint(getattr(args, name))[0]) for name in DEFAULT_MODELS}
     size = load_checkpoint(args.graspnet)[1].image_size

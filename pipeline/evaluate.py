@@ -16,9 +16,9 @@ from epg.evaluation.settings import EvalSettings
 from epg.evaluation.tasks import TASKS, Config, Models, run_units, task_units
 from epg.execution import ExecutorSettings, resolved_workers
 from epg.methods import Row, find, resolve, results_dir
+from epg.models.checkpoint import critic_crop_px
 from epg.sim.config import SimSettings
 from epg.train.push_settings import PushSettings
-from epg.train.settings import CriticTrainSettings
 from pipeline.common import stage_parser, tracked, write_json
 from pipeline.params import load_params, section
 
@@ -40,8 +40,18 @@ def configs_for(task: str, es: EvalSettings, ps: PushSettings, row: Row, tau: fl
     return rows
 
 
-def row_threshold(params: dict, row: Row) -> float:
-    """The row's grasp threshold from this run's params (``row.threshold``, e.g. push.tau)."""
+def row_threshold(params: dict, row: Row, paths: dict[str, str]) -> float:
+    """The row's grasp threshold: calibrated by its training, from the checkpoint of ``row.threshold_net``, or
+    this run's params (``row.threshold``, e.g. push.tau)."""
+    if row.threshold_net:
+        import torch
+
+        path = paths[row.threshold_net]
+        ck = torch.load(path, map_location="cpu", weights_only=False)
+        if not isinstance(ck, dict) or not isinstance(ck.get("threshold"), (int, float)):
+            raise ValueError(f"{path}: the {row.threshold_net} checkpoint holds no calibrated grasp threshold "
+                             f"(key 'threshold'); rerun `dvc repro {' '.join(row.trained_by)}`")
+        return float(ck["threshold"])
     name, key = row.threshold.split(".")
     return getattr(section(params, name, resolve(row.threshold_settings)), key)
 
@@ -77,13 +87,14 @@ def main(argv: list[str] | None = None) -> None:
     sim_s = section(params, "sim", SimSettings)
     ps = section(params, "push", PushSettings)
     es = section(params, "evaluate", EvalSettings)
-    crop = section(params, "train_critic", CriticTrainSettings).crop_px
     paths = net_paths(row, args.net)
+    # the crop CriticNet was trained on, from its checkpoint (rows without CriticNet score with their own nets)
+    crop = critic_crop_px(paths["criticnet"]) if "criticnet" in paths else 0
     loaders = {n.role: n.loader for n in row.nets}
     # every net of the row by (role, path, its registry loader); Models' graspnet/criticnet/pushnet slots are for
     # callers that load EPG's three checkpoints directly
     models = Models(None, None, None, crop, tuple((r, p, loaders[r]) for r, p in paths.items()))
-    configs = configs_for(args.task, es, ps, row, row_threshold(params, row))
+    configs = configs_for(args.task, es, ps, row, row_threshold(params, row, paths))
     units = task_units(args.task, configs, es)
     ex = section(params, "executor", ExecutorSettings)
     workers = args.workers if args.workers is not None else es.workers  # 0: every core (or Ray cluster CPU)

@@ -90,6 +90,7 @@ def main(argv: list[str] | None = None) -> None:
     missing = [f"{m} ({t})" for m, r in registry.items() if m != "epg" for t in r.tasks if t not in rows[m]]
     row_stages = _training_stages()
     row_metrics = {s: _load(f) if (f := reports / s / "metrics.json").exists() else {} for s in row_stages}
+    failed = frozenset(failed_rows(registry, row_metrics))
     # each task's own settings: a stage reruns on its own keys only, so the others' copies may be older
     es, push = ev["goal"]["settings"]["evaluate"], ev["goal"]["settings"]["push"]
     es_clear, es_con = ev["clearing"]["settings"]["evaluate"], ev["constrained"]["settings"]["evaluate"]
@@ -147,14 +148,14 @@ def main(argv: list[str] | None = None) -> None:
         "",
         "## Table I: goal-conditioned push-grasp in clutter (GSR and ME, %)",
         "",
-        table_one(_merged(ev, rows, "goal"), counts, registry),
+        table_one(_merged(ev, rows, "goal"), counts, registry, failed),
         "",
         ("Rows not evaluated in this run: " + ", ".join(missing) + "." if missing else
          "Every row of the paper's table has our numbers."),
         "",
         "Counts behind our rows (a lost target, pushed out of view or hidden, is a failed attempt):",
         "",
-        table_one_counts(_merged(ev, rows, "goal"), counts, registry),
+        table_one_counts(_merged(ev, rows, "goal"), counts, registry, failed),
         "",
         _baseline_notes(rows, row_metrics),
         "",
@@ -175,9 +176,9 @@ def main(argv: list[str] | None = None) -> None:
     md += [
         "## Table II: clutter clearing (GSR and DR, %, without / with pushes)",
         "",
-        table_two(_merged(ev, rows, "clearing"), list(es_clear["object_counts"]), registry),
+        table_two(_merged(ev, rows, "clearing"), list(es_clear["object_counts"]), registry, failed),
         "",
-        table_two_counts(_merged(ev, rows, "clearing"), list(es_clear["object_counts"]), registry),
+        table_two_counts(_merged(ev, rows, "clearing"), list(es_clear["object_counts"]), registry, failed),
         "",
         "DR's interval treats objects as independent; they come in a few episodes each (an early end loses many "
         "at once), so it is optimistic. A mask whose grasp failed without changing the scene is passed over until "
@@ -189,7 +190,7 @@ def main(argv: list[str] | None = None) -> None:
         "`epg/sim/constrained.py`, where no grasp on the target succeeds before a push (checked by simulating "
         "every mask pixel x 18 orientations at layout seeds 0-2 in the tests).",
         "",
-        table_three(_merged(ev, rows, "constrained"), list(es_con["constrained_cases"]), registry),
+        table_three(_merged(ev, rows, "constrained"), list(es_con["constrained_cases"]), registry, failed),
         "",
         "## Episodes",
         "",
@@ -226,7 +227,7 @@ def _baseline_notes(rows: dict, row_metrics: dict) -> str:
         lines.append(f"- {name}: {m.get('actions')} simulated actions ({m.get('grasps')} grasps, {m.get('pushes')} "
                      f"pushes) in {m.get('train_wall_s', 0) / 60:.1f} min; goal grasp success in the last quarter of "
                      f"its grasps {_rate(m.get('goal_grasp_success_last_quarter'))} (any object lifted: "
-                     f"{_rate(m.get('lift_rate_last_quarter'))}).")
+                     f"{_rate(m.get('lift_rate_last_quarter'))})." + _warm_start_note(m) + _gate_note(m))
     lines.append(f"- Wang (grasp) + EPG (push): our bandit, {mixed.get('steps')} steps against Wang's grasp module in "
                  f"{mixed.get('train_wall_s', 0) / 60:.1f} min; rule: ours, `baselines.grasp_q_threshold` on Wang's "
                  "Q.")
@@ -235,6 +236,35 @@ def _baseline_notes(rows: dict, row_metrics: dict) -> str:
     lines.append(f"- Non-equivariant: the twins on the same data, steps and settings as EPG (PushNet "
                  f"{twin.get('steps')} bandit steps in {twin.get('train_wall_s', 0) / 60:.1f} min).")
     return "\n".join(lines)
+
+
+def _warm_start_note(m: dict) -> str:
+    if not m.get("warm_start_steps"):
+        return " No warm start."
+    before, after = (m.get(k) if m.get(k) is not None else float("nan")
+                     for k in ("warm_start_val_auc_before", "warm_start_val_auc"))
+    return (f" Warm start: {m['warm_start_steps']} supervised steps on the grasp store, held-out ranking AUC "
+            f"{before:.3f} -> {after:.3f}.")
+
+
+def _gate_note(m: dict) -> str:
+    """The learning gate (``epg.baselines.gate``): greedy vs random grasps on held-out training scenes."""
+    if "gate_passed" not in m:
+        return " Learning gate: not run."
+    g, r = m["gate_greedy_ci"], m["gate_random_ci"]
+    verdict = "passed" if m["gate_passed"] else "**FAILED: this row is reported as failed to train**"
+    threshold = (f"calibrated grasp threshold Q >= {m['threshold']:.3f} (greedy grasps at or above it succeeded "
+                 f"{_rate(m.get('threshold_success'))} of {m.get('threshold_trials')})"
+                 if m.get("threshold_calibrated") else f"grasp threshold {m['threshold']:.3f} (not calibrated)")
+    return (f" Learning gate on {m['gate_targets']} goals of held-out training scenes: greedy grasps "
+            f"{_rate(m['gate_greedy_success'])} [{100 * g[0]:.0f}, {100 * g[1]:.0f}] vs random grasps on the goal's "
+            f"mask {_rate(m['gate_random_success'])} [{100 * r[0]:.0f}, {100 * r[1]:.0f}]: {verdict}; {threshold}.")
+
+
+def failed_rows(registry: dict, row_metrics: dict) -> set[str]:
+    """Rows whose grasp module is a baseline that failed its learning gate (shown as failed to train)."""
+    failed = {m for m in ("xu2021", "wang2022") if row_metrics.get(f"baselines/{m}", {}).get("gate_passed") is False}
+    return {name for name, row in registry.items() if name in failed or row.threshold_net in failed}
 
 
 def _rate(v) -> str:

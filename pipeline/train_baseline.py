@@ -38,7 +38,9 @@ def main(argv: list[str] | None = None) -> None:
     reach = section(params, "push", PushSettings).reach_m
     torch.set_num_threads(bs.threads)
     seed_everything(bs.seed)  # before the nets are built: their initial weights are seeded
-    nets = BaselineNets(args.method, goal_input=True, settings=QNetSettings())  # both see the goal mask
+    # Xu's nets read the goal mask; Wang's, as its code, do not (``baselines.wang_goal_input``: its mask variant)
+    goal_input = args.method == "xu2021" or bs.wang_goal_input
+    nets = BaselineNets(args.method, goal_input=goal_input, settings=QNetSettings())
     settings = {"method": args.method, "baselines": asdict(bs), "sim": asdict(sim_s), "reach_m": reach,
                 "net": asdict(nets.settings), "goal_input": nets.goal_input}
     tags = {"profile": str(params.get("profile", "default")), "method": args.method}
@@ -55,12 +57,40 @@ def main(argv: list[str] | None = None) -> None:
         trainer = BaselineTrainer(sim, nets, bs, sim_s.push_distance_m, reach, np.random.default_rng(bs.seed),
                                   SimMasks())
         history = trainer.run(lambda row: (history_rows.append(row), on_step(row)))
-        nets.save(out, {"threshold": bs.grasp_q_threshold})
+        gate = _gate(sim, nets, bs, args.method)
+        nets.save(out, {"threshold": gate["threshold"], "gate": gate})
         reports.mkdir(parents=True, exist_ok=True)
         _write_curve(history, reports / "curve.csv")
         plot_baseline_curves(history, reports / "curve.png", NAMES[args.method])
-        finish(f"train_baseline {args.method}", run, {**warm, **_metrics(history)}, reports, settings,
+        finish(f"train_baseline {args.method}", run, {**warm, **_metrics(history), **gate}, reports, settings,
                artifacts=(out,))
+
+
+def _gate(sim, nets: BaselineNets, bs: BaselineSettings, method: str) -> dict:
+    """The learning gate and the calibrated grasp threshold (``epg.baselines.gate``) on held-out training scenes
+    drawn from their own random stream."""
+    from epg.baselines.gate import calibrate, run_gate
+    from epg.baselines.policy import QGraspModule
+
+    if not bs.gate_targets:
+        return {"threshold": bs.grasp_q_threshold, "threshold_calibrated": False}
+    result = run_gate(sim, QGraspModule(nets, sim.space), SimMasks(), bs.gate_targets, bs.gate_min_objects,
+                      bs.gate_max_objects, np.random.default_rng([bs.seed, 2]), desc=f"gate {method}")
+    m = result.rates()
+    if bs.calibration_success > 0:
+        t, rate, n = calibrate(result.greedy, bs.calibration_success, bs.grasp_q_threshold)
+        m.update(threshold=t, threshold_calibrated=n > 0, threshold_success=rate if n else None,
+                 threshold_trials=n)
+    else:
+        m.update(threshold=bs.grasp_q_threshold, threshold_calibrated=False)
+    print(f"[train_baseline] gate on {m['gate_targets']} held-out training goals: greedy "
+          f"{m['gate_greedy_success']:.3f} [{m['gate_greedy_ci'][0]:.3f}, {m['gate_greedy_ci'][1]:.3f}] vs random "
+          f"{m['gate_random_success']:.3f} [{m['gate_random_ci'][0]:.3f}, {m['gate_random_ci'][1]:.3f}]: "
+          f"{'passed' if m['gate_passed'] else 'FAILED (reported as failed to train)'}; grasp threshold "
+          f"{m['threshold']:.3f}" + (f" (greedy grasps at or above it: {m['threshold_success']:.2f} of "
+                                       f"{m['threshold_trials']})" if m.get("threshold_trials")
+                                       else " (not calibrated)"))
+    return m
 
 
 def _warm_start(nets: BaselineNets, store_path: str, bs: BaselineSettings, space) -> dict:
@@ -79,10 +109,11 @@ def _warm_start(nets: BaselineNets, store_path: str, bs: BaselineSettings, space
     scene = store.load("obs/scene")[trials.obs]
     val, train = np.flatnonzero(scene % 10 == 0), np.flatnonzero(scene % 10 != 0)
     rng = np.random.default_rng([bs.seed, 1])
-    val = val[rng.permutation(len(val))[:2000]]  # enough for the AUC's second decimal
+    val = val[rng.permutation(len(val))[:1000]]  # whole images: the AUC to about +-0.02, 40 s on 2 cores
     before = ranking_auc(nets, trials, space, val)
     history = warm_start_grasp(nets, trials, space, bs.warm_start_steps, bs.warm_start_batch, bs.warm_start_lr,
-                               bs.weight_decay, rng, among=train if len(train) else None)
+                               bs.weight_decay, rng, among=train if len(train) else None,
+                               crop_px=bs.warm_start_crop_px)
     after = ranking_auc(nets, trials, space, val)
     print(f"[train_baseline] warm start: {len(history)} steps on {len(train)} trials ({trials.dropped} outside the "
           f"image left out); held-out ranking AUC {before:.3f} -> {after:.3f} ({len(val)} trials)")

@@ -15,7 +15,7 @@ import torch
 from epg.devices import resolve_device
 from epg.evaluation.push_gain_tasks import PUSHERS, CheckSetup, run_check
 from epg.execution import ExecutorSettings, resolved_workers
-from epg.models.checkpoint import load_checkpoint, save_checkpoint
+from epg.models.checkpoint import critic_crop_px, load_checkpoint, save_checkpoint
 from epg.models.configuration import ModelSettings
 from epg.models.factory import build_pushnet
 from epg.policy.episodes import PushEpisodes
@@ -31,7 +31,6 @@ from epg.train.push_learner import CriticFineTuner, PushLearner
 from epg.train.push_settings import PushSettings
 from epg.train.push_train import train_push
 from epg.train.seeding import seed_everything
-from epg.train.settings import CriticTrainSettings
 from pipeline.common import finish, stage_parser, tracked, write_json
 from pipeline.params import load_params, model_settings, section
 
@@ -45,10 +44,10 @@ def main(argv: list[str] | None = None) -> None:
     params = load_params(args.params)
     sim_s, ps, ms = bandit_sections(params)
     ex = section(params, "executor", ExecutorSettings)  # read now: a bad value fails before the training, not after
-    crop = section(params, "train_critic", CriticTrainSettings).crop_px  # the crop CriticNet was trained on
     for path in (args.graspnet, args.criticnet):
         if not Path(path).exists():
             raise FileNotFoundError(f"{path}: no step-1 checkpoint; run `dvc repro train_grasp train_critic` first")
+    crop = critic_crop_px(args.criticnet)  # the crop CriticNet was trained on
     torch.set_num_threads(ps.threads)
     device = resolve_device(ps.accelerator)
     graspnet, g_settings = load_checkpoint(args.graspnet)
@@ -86,7 +85,7 @@ def main(argv: list[str] | None = None) -> None:
         else:
             history = train_push(env, learner, critic, ps, sim_s.push_distance_m, act_rng, on_episode, on_step)
         save_checkpoint(args.out, pushnet, ms)
-        save_checkpoint(args.critic_out, criticnet, c_settings)
+        save_checkpoint(args.critic_out, criticnet, c_settings, crop)
         write_curve(history, reports)
         for i, ep in enumerate(pictures):
             save_png(reports / "episodes" / f"train_{i + 1}.png",

@@ -27,7 +27,8 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path, python):
         "evaluate": {"object_counts": [4], "seeds": 1, "targets_per_seed": 4, "constrained_cases": [1],
                      "constrained_iterations": 1, "pictures": 1, "workers": 1},
         "baselines": {"steps": 6, "grasp_fraction": 0.5, "push_fraction": 0.34, "alternate_every": 1,
-                      "min_objects": 3, "max_objects": 4, "mixed_push_steps": 2, "warm_start_steps": 3},
+                      "min_objects": 3, "max_objects": 4, "mixed_push_steps": 2, "warm_start_steps": 3,
+                      "gate_targets": 3, "gate_min_objects": 3, "gate_max_objects": 4},
     }
     pfile = tmp_path / "params.yaml"
     pfile.write_text(yaml.safe_dump(params))
@@ -108,6 +109,17 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path, python):
     # the warm start ran first (its AUC is tested in tests/train/test_baseline_warm_start.py; the tiny store's
     # held-out scene may hold one outcome only)
     assert xu["warm_start_steps"] == 3 and xu["warm_start_loss_last_tenth"] >= 0
+    # the learning gate ran on held-out training goals, and its threshold is the one the evaluation used: from the
+    # checkpoint (3 trials are too few to calibrate: the setting's threshold)
+    import torch
+
+    for method in ("xu2021", "wang2022"):
+        m = json.loads((reports / "baselines" / method / "metrics.json").read_text())
+        assert m["gate_targets"] == 3 and isinstance(m["gate_passed"], bool) and not m["threshold_calibrated"]
+        ck = torch.load(tmp_path / "baselines" / f"{method}.pt", weights_only=False)
+        assert ck["threshold"] == m["threshold"] and ck["goal_input"] is (method == "xu2021")
+        goal = json.loads((reports / "evaluate" / method / "goal" / "results.json").read_text())
+        assert {c["tau"] for c in goal["settings"]["configs"]} == {m["threshold"]}
     twin = yaml.safe_load((reports / "twins/train_push/params.yaml").read_text())
     assert twin["model"]["equivariant"] is False
     rows = json.loads((reports / "evaluate/wang2022/clearing/results.json").read_text())
@@ -152,7 +164,7 @@ def _other_rows(run, python, tmp_path, pfile, store, reports):
 def test_stage_reports_a_missing_store_clearly(tmp_path, python):
     r = python("-m", "pipeline.train_grasp", "--store", str(tmp_path / "none.zarr"), "--no-mlflow")
     assert r.returncode != 0 and "no grasp store" in r.stderr and "dvc repro collect" in r.stderr
-    # a baseline's warm start needs the store; without a warm start (the default) it is not read
+    # a baseline's warm start needs the store (with baselines.warm_start_steps 0 it is not read)
     pfile = tmp_path / "params.yaml"
     pfile.write_text(yaml.safe_dump({"baselines": {"warm_start_steps": 1}}))
     r = python("-m", "pipeline.train_baseline", "--method", "xu2021", "--store", str(tmp_path / "none.zarr"),

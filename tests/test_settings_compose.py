@@ -151,8 +151,8 @@ def keys_repo(tmp_path_factory):
                                          (("push", "max"), BANDITS | EVALUATE),
                                          (("push", "tau"), EVALUATE),
                                          (("push", "twin_rotations"), BANDITS),
-                                         (("train_critic", "crop_px"), {"train_critic", "train_critic_twin",
-                                                                        "train_push", "train_push_twin"} | EVALUATE),
+                                         # later stages read the crop from CriticNet's checkpoint
+                                         (("train_critic", "crop_px"), {"train_critic", "train_critic_twin"}),
                                          (("evaluate", "constrained_iterations"), CONSTRAINED),
                                          (("evaluate", "clearing_max_failures"), CLEARING),
                                          (("baselines", "steps"), BASELINES),

@@ -31,8 +31,9 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
     """Epsilon-greedy exploration, annealed linearly to ``epsilon_end`` over the training steps (Xu: 0.5 to 0.1)."""
     epsilon_end: float = 0.1
     grasp_q_threshold: float = 0.8  # grasp when the goal's best grasp Q reaches it (Xu: 1.8 of a maximum of 2;
-    # EPG: push.tau)
-    """Grasp when the best goal grasp Q reaches this, else push. Xu's paper grasps at Q > 1.8 with a grasp reward
+    # EPG: push.tau); the evaluation's where calibration is off (calibration_success 0 or gate_targets 0)
+    """Grasp when the best goal grasp Q reaches this, else push (in training; in the evaluation where the
+    threshold is not calibrated, see ``calibration_success``). Xu's paper grasps at Q > 1.8 with a grasp reward
     of 1 and discount 0.5 (a maximum of 2: 90 %), its test code at 1.5 (75 %); our grasp is terminal, so Q
     estimates the chance of lifting the goal, and 0.8 is EPG's own threshold (``push.tau``) on its score."""
     push_gain_margin: float = 0.1  # push reward +0.5 when the goal's grasp Q rises by more (Xu Eq. 5)
@@ -51,13 +52,39 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
     mixed_push_steps: int = 150  # our bandit's steps against Wang's grasp module (EPG's own: push.steps, 900)
     """Bandit steps of our PushNet against Wang's grasp module (the "Wang (grasp) + ours (push)" row); EPG's own
     PushNet gets ``push.steps``."""
-    warm_start_steps: int = 0  # supervised steps on the grasp store's trials first (0: none, as the default run)
+    warm_start_steps: int = 2000  # supervised steps on the grasp store's trials first (0: none); 2.7 min
     """Supervised steps of the grasp net on the grasp store's labelled trials before the online stages
     (``epg.baselines.warm_start``), standing in for the originals' ImageNet-pretrained trunks and Xu's
-    pretrained explorer, which cannot be downloaded here. 0: none (the committed default run's baselines); a
-    difference from both papers when on."""
-    warm_start_batch: int = 8
+    pretrained explorer, which cannot be downloaded here. 0: none; a difference from both papers. Measured on the
+    default store (Xu's net, batch 16, 64 px windows): held-out ranking AUC 0.59 before, 0.88 after 500 steps,
+    0.90 after 1,000."""
+    warm_start_batch: int = 16
     warm_start_lr: float = 1.0e-3
+    warm_start_crop_px: int = 64  # windows around each grasp (the net's receptive field: 45 px); 0: whole images
+    """The warm start trains on this square window of each trial's observation centred on its grasp (the grasp
+    net is fully convolutional with a 45 px receptive field, so the window's Q is the whole image's up to the
+    rotation's resampling, ``epg.baselines.warm_start``), about 4x cheaper than the whole 128 px image. 0: whole
+    images."""
+    wang_goal_input: bool = False  # Wang's public code: goal-agnostic nets, the goal mask masks the grasp Q
+    """Wang et al. 2022's nets read the goal mask as an input channel (its paper's "Ours (mask)" variant). False,
+    as its public code (main branch) does: goal-agnostic nets, the grasp Q masked to the goal in every stage and
+    the goal entering only through that mask and the push reward."""
+    wang_relaxed_grasp: bool = False  # Wang's paper, Sec. III-A: grasp the peak of all Q values in training
+    """Wang's training grasps act on the peak of the grasp Q over all objects (its paper's relaxation, Sec.
+    III-A); False: on the goal's mask, as its code multiplies the grasp Q by the goal mask in every stage."""
+    gate_targets: int = 150  # greedy and random grasp trials on held-out training scenes (epg.baselines.gate)
+    """Goals of held-out training scenes on which the trained grasp net's greedy grasp and a random grasp on the
+    goal's mask are tried (the learning gate, ``epg.baselines.gate``); their greedy trials calibrate the grasp
+    threshold. 0: neither (the threshold is ``grasp_q_threshold``)."""
+    gate_min_objects: int = 10  # the gate's piles: the evaluation's densities (10-25), of training objects
+    gate_max_objects: int = 25
+    """Objects in the gate's piles (training objects, fresh seeds): the evaluation's densities, so that the
+    calibrated threshold is set where the rule is used (on 5-15-object piles a warm-started net's greedy grasps
+    succeed so often that any Q passes)."""
+    calibration_success: float = 0.8  # the calibrated threshold: grasps with Q above it succeed this often
+    """The calibrated grasp threshold is the lowest Q at which the held-out greedy grasps with at least that Q
+    succeed this share of the time (EPG grasps when CriticNet's score, a chance of success, reaches push.tau,
+    0.8). 0: no calibration."""
     seed: int = 0
     threads: int = 2
 
@@ -74,9 +101,17 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
             raise ValueError(f"need 1 <= min_objects <= max_objects (got {self.min_objects}, {self.max_objects})")
         if self.mixed_push_steps < 0:
             raise ValueError(f"mixed_push_steps must be >= 0 (got {self.mixed_push_steps})")
+        if self.warm_start_crop_px < 0:
+            raise ValueError(f"warm_start_crop_px must be >= 0 (0: whole images; got {self.warm_start_crop_px})")
         if self.warm_start_steps < 0 or self.warm_start_batch < 1 or self.warm_start_lr <= 0:
             raise ValueError(f"warm_start_steps must be >= 0, warm_start_batch >= 1 and warm_start_lr > 0 (got "
                              f"{self.warm_start_steps}, {self.warm_start_batch}, {self.warm_start_lr})")
+        if not 1 <= self.gate_min_objects <= self.gate_max_objects:
+            raise ValueError(f"need 1 <= gate_min_objects <= gate_max_objects (got {self.gate_min_objects}, "
+                             f"{self.gate_max_objects})")
+        if self.gate_targets < 0 or not 0 <= self.calibration_success <= 1:
+            raise ValueError(f"gate_targets must be >= 0 and calibration_success in [0, 1] (got "
+                             f"{self.gate_targets}, {self.calibration_success})")
         if self.alternate_every < 1 or self.replay_size < 1 or self.max_pushes < 0 or self.stale_actions < 1:
             raise ValueError("alternate_every, replay_size and stale_actions must be >= 1, max_pushes >= 0")
         return self

@@ -5,9 +5,12 @@ One step is one simulated action (a grasp or a push), so ``baselines.steps`` is 
 
 - **Grasp stage** (Xu III-A): one grasp per episode on a random goal; reward 1 when the goal is lifted. Goal
   relabelling: a grasp that lifts another object is stored a second time with that object as the goal and reward 1.
-  Xu chooses among grasps on the goal (its Q multiplied by the goal mask); Wang relaxes this (Sec. III-A) and acts
-  on the peak of all Q values, the goal mask guiding the grasp only at inference. Both nets see the goal mask
-  (Wang's "Ours (mask)" variant of its Table II; its code's mask-input branch of 2022).
+  Both choose among grasps on the goal (the grasp Q multiplied by the goal mask), Wang as its public code does
+  in every stage (main branch of Kamalnl92/Self-Supervised-Learning-for-pushing-and-grasping); its paper's
+  relaxation (Sec. III-A: act on the peak of all Q values in training) is ``baselines.wang_relaxed_grasp``. Xu's
+  nets read the goal mask as an input channel; Wang's, as its code, do not (goal-agnostic nets; the paper's
+  "Ours (mask)" variant is ``baselines.wang_goal_input``), and get no relabelled samples (the same input with
+  the opposite label).
 - **Push stage** (Xu III-B): the grasp net is frozen and acts as the discriminator. Up to ``max_pushes`` pushes
   while the goal's best grasp Q is under the threshold, then a grasp. A push earns +0.5 when it raised the goal's
   best grasp Q by more than ``push_gain_margin`` and moved something, -0.5 when nothing moved, else 0 (Xu Eq. 5 and
@@ -107,7 +110,8 @@ class BaselineTrainer:
         self.sim, self.nets, self.s, self.space = sim, nets, s, sim.space
         self.push_distance_m, self.reach_m, self.rng, self.masks = push_distance_m, reach_m, rng, masks
         self.learner = QLearner(nets, self.space, s, np.random.default_rng(rng.integers(2**31)))
-        self.relaxed = nets.method == "wang2022"  # act on the peak of all grasp Q values in training (Sec. III-A)
+        # Wang's paper (Sec. III-A) acts on the peak of all grasp Q values in training; its code on the goal's mask
+        self.relaxed = nets.method == "wang2022" and s.wang_relaxed_grasp
         self.stale = 0  # actions in a row that changed nothing
         self._maps: tuple[bytes, np.ndarray] | None = None  # the last grasp maps (the scene after a push is the
         # scene of the next decision; the grasp net does not learn in between)
@@ -179,7 +183,9 @@ class BaselineTrainer:
         x, y, th = self.space.grasp_index_to_pose(k, r, c)
         res = self.sim.grasp(float(x), float(y), float(th), target=obj, obs=obs, execute=True)
         samples = [Sample(obs.height_m, goal, (k, r, c), float(res.success))]
-        if res.lifted and not res.success:  # goal relabelling: the lifted object was the goal of this grasp
+        # goal relabelling: the lifted object was the goal of this grasp (a goal-agnostic net sees the same input
+        # for both goals, so for it the sample would contradict the first)
+        if res.lifted and not res.success and self.nets.goal_input:
             lifted = mask_of(labels, obs.label, res.lifted)
             if lifted:
                 samples.append(Sample(obs.height_m, labels == lifted, (k, r, c), 1.0))

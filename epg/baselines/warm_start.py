@@ -50,13 +50,42 @@ class GraspTrials:
     def __len__(self) -> int:
         return len(self.obs)
 
-    def batch(self, pick: np.ndarray, nets: BaselineNets) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """(net input (B, 2, H, W), the actions (B, 3), the outcomes (B,)) of the samples ``pick``."""
+    def batch(self, pick: np.ndarray, nets: BaselineNets,
+              crop_px: int = 0) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(net input (B, 2, H, W), the actions (B, 3), the outcomes (B,)) of the samples ``pick``.
+
+        ``crop_px`` > 0: each sample is the ``crop_px`` square window of its observation centred on its grasp pixel
+        (the table's height, 0, and an empty goal outside the image), its action read at the window's centre. The
+        net is fully convolutional and its receptive field (``receptive_field_px``) is smaller than such a window,
+        so a window gives the grasp's Q as the whole image does, up to the resampling of the rotation, at a
+        fraction of the cost (the whole 128 px image is padded to 184 px for the rotation, a 64 px window to 92)."""
         o = self.obs[pick]
         goal = np.stack([nets.goal_channel(self.label[i] == t) for i, t in zip(o, self.target[pick], strict=True)])
-        x = GoalQNet.inputs(torch.from_numpy(self.height[o].astype(np.float32)),
-                            torch.from_numpy(goal.astype(np.float32)))
-        return x, torch.from_numpy(self.index[pick]), torch.from_numpy(self.success[pick])
+        height, index = self.height[o].astype(np.float32), self.index[pick].copy()
+        if crop_px:
+            height, goal = _windows(height, index, crop_px), _windows(goal.astype(np.float32), index, crop_px)
+            index[:, 1:] = crop_px // 2
+        x = GoalQNet.inputs(torch.from_numpy(height), torch.from_numpy(goal.astype(np.float32)))
+        return x, torch.from_numpy(index), torch.from_numpy(self.success[pick])
+
+
+def _windows(images: np.ndarray, index: np.ndarray, size: int) -> np.ndarray:
+    """(B, size, size) windows of (B, H, W) images, window b centred on pixel index[b, 1:], zeros outside."""
+    half = size // 2
+    padded = np.pad(images, ((0, 0), (half, size - half), (half, size - half)))
+    return np.stack([padded[b, r:r + size, c:c + size] for b, (r, c) in enumerate(index[:, 1:])])
+
+
+def receptive_field_px(settings) -> int:
+    """The receptive field of a ``GoalQNet`` trunk and head in input pixels (3x3 convolutions at the stem's stride
+    2 and after each transition's 2x2 pool; the bilinear upsampling adds one output cell)."""
+    rf, stride = 3, 2
+    for i, n in enumerate(settings.layers_per_block):
+        rf += 2 * stride * n
+        if i < len(settings.layers_per_block) - 1:
+            rf += stride
+            stride *= 2
+    return rf + stride
 
 
 def grasp_q(net: GoalQNet, x: torch.Tensor, actions: torch.Tensor, space: ActionSpace) -> torch.Tensor:
@@ -67,12 +96,17 @@ def grasp_q(net: GoalQNet, x: torch.Tensor, actions: torch.Tensor, space: Action
 
 def warm_start_grasp(nets: BaselineNets, trials: GraspTrials, space: ActionSpace, steps: int, batch_size: int,
                      lr: float, weight_decay: float, rng: np.random.Generator,
-                     among: np.ndarray | None = None) -> list[dict]:
+                     among: np.ndarray | None = None, crop_px: int = 0) -> list[dict]:
     """``steps`` Adam steps of the grasp net on random batches of the store's trials (``among``: only these
-    trials, e.g. all but a validation share); returns one row per step (``step``, ``loss``). The net is left in
-    eval mode, as the online training expects it between updates."""
+    trials, e.g. all but a validation share; ``crop_px``: windows around each grasp, see ``GraspTrials.batch``);
+    returns one row per step (``step``, ``loss``). The net is left in eval mode, as the online training expects
+    it between updates."""
     if steps < 0 or batch_size < 1:
         raise ValueError(f"warm start: steps must be >= 0 and batch_size >= 1 (got {steps}, {batch_size})")
+    if crop_px and crop_px < receptive_field_px(nets.settings):
+        raise ValueError(f"warm start: a window of {crop_px} px is smaller than the grasp net's receptive field "
+                         f"({receptive_field_px(nets.settings)} px); set baselines.warm_start_crop_px to at least "
+                         f"that, or 0 for whole images")
     among = np.arange(len(trials)) if among is None else np.asarray(among)
     if not len(among):
         raise ValueError("warm start: no trials to train on (among is empty)")
@@ -80,7 +114,7 @@ def warm_start_grasp(nets: BaselineNets, trials: GraspTrials, space: ActionSpace
     opt = torch.optim.Adam(net.parameters(), lr=lr, weight_decay=weight_decay, betas=(0.9, 0.99))
     history = []
     for step in range(steps):
-        x, actions, y = trials.batch(among[rng.integers(len(among), size=batch_size)], nets)
+        x, actions, y = trials.batch(among[rng.integers(len(among), size=batch_size)], nets, crop_px)
         net.train()
         loss = F.smooth_l1_loss(grasp_q(net, x, actions, space), y)
         opt.zero_grad(set_to_none=True)

@@ -7,6 +7,8 @@ from epg.methods.epg import EPG_LOADER
 from epg.methods.spec import Keys, Net, Row, Stage
 
 BASELINE_LOADER = "epg.baselines.nets:BaselineNets.load"
+# the grasp threshold: calibrated by the training stage on held-out training scenes and kept in the checkpoint
+# (``epg.baselines.gate``); baselines.grasp_q_threshold where calibration is off or has too few trials
 THRESHOLD = dict(threshold="baselines.grasp_q_threshold",
                  threshold_settings="epg.baselines.settings:BaselineSettings")
 XU, WANG = "data/models/baselines/xu2021.pt", "data/models/baselines/wang2022.pt"
@@ -17,7 +19,7 @@ def _baseline_row(method: str, label: str, order: int, path: str, table_i: dict,
                   table_iii: tuple[int, ...]) -> Row:
     """Xu et al. 2021 / Wang et al. 2022: its own grasp and push Q (one checkpoint), on every task."""
     return Row(method, label, label, order, ("goal", "clearing", "constrained"), (Net(method, path, BASELINE_LOADER),),
-               "epg.baselines.factory:q_policy", **THRESHOLD, no_push_tasks=("goal", "clearing"),
+               "epg.baselines.factory:q_policy", **THRESHOLD, threshold_net=method, no_push_tasks=("goal", "clearing"),
                paper_table_i=table_i, paper_table_ii=table_ii, paper_table_iii=table_iii,
                trained_by=(f"train_baseline_{method}",))
 
@@ -38,7 +40,8 @@ ROWS = {
     "wang_grasp_epg_push": Row(
         "wang_grasp_epg_push", "Wang (grasp) + EPG (push)", "Wang (grasp) + ours (push)", 30, ("goal",),
         (Net("wang2022", WANG, BASELINE_LOADER), Net("pushnet", MIXED_PUSHNET, EPG_LOADER)),
-        "epg.baselines.factory:wang_grasp_epg_push_policy", **THRESHOLD, gain_reference="wang2022_no_push",
+        "epg.baselines.factory:wang_grasp_epg_push_policy", **THRESHOLD, threshold_net="wang2022",
+        gain_reference="wang2022_no_push",
         paper_table_i={10: (56.1, 54.5), 15: (50.2, 55.1), 20: (55.2, 33.0), 25: (49.5, 34.7)},
         trained_by=("train_baseline_wang2022", "train_push_wang_grasp")),
     "epg_grasp_wang_push": Row(

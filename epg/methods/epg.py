@@ -33,7 +33,7 @@ ROWS = {
 
 # train_push reads every push key but tau (only the decision rule reads it) and workers; executor is left out too:
 # the results do not depend on where the check runs (change them and rerun with `dvc repro -f` to use them)
-_PUSH_PARAMS = ("sim", "model", "train_critic.crop_px", Keys("push", but=("tau", "workers")))
+_PUSH_PARAMS = ("sim", "model", Keys("push", but=("tau", "workers")))
 
 
 def _step1(name: str, module: str, folder: str, reports: str, params: tuple, extra_reports: tuple[str, ...],

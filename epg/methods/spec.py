@@ -50,6 +50,8 @@ class Row:
     policy: str  # "module:function" (config, nets: {role: net}, space, push_distance_m) -> policy
     threshold: str = "push.tau"  # the params key of its grasp threshold (``section.key``)
     threshold_settings: str = "epg.train.push_settings:PushSettings"  # the class of that key's section
+    threshold_net: str = ""  # the role of the net whose checkpoint holds the threshold its training calibrated
+    # (key "threshold"; the baselines': on held-out training scenes); "": the params key ``threshold``
     no_push_tasks: tuple[str, ...] = ()
     mask_variants: bool = False
     gain_reference: str = ""  # the configuration its push gain is measured against (default: <name>_no_push)

@@ -82,3 +82,50 @@ def rotation_augment(space: ActionSpace, angle_deg: float, images: np.ndarray | 
         images=None if images is None else rotate_image(images, angle_deg),
         masks=None if masks is None else rotate_image(masks, angle_deg, interpolation=cv2.INTER_NEAREST),
         grasp_index=grasp, grasp_valid=grasp_valid, push_index=push, push_valid=push_valid, grasp_pose=pose)
+
+
+def window_px(size: int) -> int:
+    """The side of the window that a ``size`` crop is cut from after a rotation: at least its diagonal (so no
+    rotation brings the window's empty corners into the crop), with the same parity (so both share a centre)."""
+    extra = int(np.ceil(size * (np.sqrt(2.0) - 1.0) / 2.0))
+    return size + 2 * extra
+
+
+@dataclass
+class RotatedCrop:
+    images: np.ndarray  # (..., size, size)
+    masks: np.ndarray | None
+    grasp_index: tuple[np.ndarray, np.ndarray, np.ndarray] | None  # in the crop's frame
+    grasp_valid: np.ndarray | None  # the labels that land inside the crop
+
+
+def rotated_crop(images: np.ndarray, row: int, col: int, size: int, angle_deg: float, pixel_size_m: float,
+                 masks: np.ndarray | None = None, grasp_index=None) -> RotatedCrop:
+    """The ``size`` crop centred on pixel (row, col) (``crop_window``'s convention) of the scene rotated
+    counter-clockwise by ``angle_deg`` about the crop's centre, labels rotated with it.
+
+    The crop is cut from a rotated window of ``window_px(size)`` of the whole image (``images``, ``masks``:
+    ``(..., H, W)``; ``grasp_index``: (k, row, col) in the image's frame), so the neighbours the rotation brings
+    into the crop are the scene's, not the empty corners of a rotated crop, and a label keeps the scene it was
+    measured in; only what lies outside the image is the empty table (0). At multiples of 90 degrees it equals
+    the crop of the rotated scene exactly.
+    """
+    from epg.models.inputs import crop_window
+
+    big = window_px(size)
+    off = (big - size) // 2
+    space = ActionSpace(image_size=big, workspace_m=big * pixel_size_m)
+    win = crop_window(images, row, col, big)
+    win_masks = None if masks is None else crop_window(masks, row, col, big)
+    index = None
+    if grasp_index is not None:
+        k, r, c = (np.asarray(v) for v in grasp_index)
+        index = (k, r - (row - big // 2), c - (col - big // 2))
+    rot = rotation_augment(space, angle_deg, images=win, masks=win_masks, grasp_index=index)
+    cut = (..., slice(off, off + size), slice(off, off + size))
+    grasp, valid = None, None
+    if index is not None:
+        k, r, c = rot.grasp_index
+        r, c = r - off, c - off
+        grasp, valid = (k, r, c), rot.grasp_valid & (r >= 0) & (r < size) & (c >= 0) & (c < size)
+    return RotatedCrop(rot.images[cut], None if masks is None else rot.masks[cut], grasp, valid)

@@ -35,16 +35,37 @@ def load_weights(model: nn.Module, state_dict: dict) -> nn.Module:
     return model.train(was_training)
 
 
-def save_checkpoint(path: str | Path, model: nn.Module, settings: ModelSettings | None = None) -> Path:
-    """Write ``{kind, class, settings, state_dict}`` (without escnn eval buffers) with ``torch.save``."""
+def save_checkpoint(path: str | Path, model: nn.Module, settings: ModelSettings | None = None,
+                    crop_px: int | None = None) -> Path:
+    """Write ``{kind, class, settings, crop_px, state_dict}`` (without escnn eval buffers) with ``torch.save``.
+
+    ``crop_px``: the side of the crops a CriticNet was trained on (required for CriticNet, whose input is such a
+    crop: whoever scores with the net reads it back with ``critic_crop_px``, not from params).
+    """
     if getattr(model, "exported", False):
         raise ValueError("save the escnn model, not its export (export_for_inference rebuilds it)")
+    if model.kind == "criticnet" and not crop_px:
+        raise ValueError(f"{path}: a CriticNet checkpoint must record the crop it was trained on (crop_px)")
     settings = settings if settings is not None else model.settings
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    torch.save({"format": CHECKPOINT_FORMAT, "kind": model.kind, "class": type(model).__name__,
-                "settings": settings.to_dict(), "state_dict": strip_escnn_buffers(model.state_dict())}, path)
+    payload = {"format": CHECKPOINT_FORMAT, "kind": model.kind, "class": type(model).__name__,
+               "settings": settings.to_dict(), "state_dict": strip_escnn_buffers(model.state_dict())}
+    if crop_px:
+        payload["crop_px"] = int(crop_px)
+    torch.save(payload, path)
     return path
+
+
+def critic_crop_px(path: str | Path) -> int:
+    """The crop side (pixels) a CriticNet checkpoint was trained on."""
+    payload = torch.load(Path(path), map_location="cpu", weights_only=True)
+    if payload.get("format") != CHECKPOINT_FORMAT or payload.get("kind") != "criticnet":
+        raise ValueError(f"{path} is not a CriticNet checkpoint ({CHECKPOINT_FORMAT}, kind criticnet)")
+    if "crop_px" not in payload:
+        raise ValueError(f"{path}: this CriticNet checkpoint does not record its crop (written before checkpoints "
+                         f"recorded it); retrain it with `dvc repro train_critic`")
+    return int(payload["crop_px"])
 
 
 def load_checkpoint(path: str | Path, train: bool = False, map_location: str | torch.device = "cpu"

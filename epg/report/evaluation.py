@@ -23,11 +23,14 @@ def row_of(config: str, rows: dict):
     return max(owners, key=lambda r: len(r.name)) if owners else None
 
 
-def row_name(config: str, rows: dict) -> str:
-    """A configuration's name in the tables: ours, in bold for EPG's main row."""
+def row_name(config: str, rows: dict, failed: frozenset = frozenset()) -> str:
+    """A configuration's name in the tables: ours, in bold for EPG's main row; marked where its row failed to
+    train (``failed``: row names whose baseline grasp net did not pass its learning gate)."""
     row = row_of(config, rows)
     if row is None:
         return config
+    if row.name in failed:
+        return f"ours: {row.config_label(config)} (**failed to train**: learning gate)"
     if config == row.name and row.mask_variants:  # the main row of a method evaluated with several mask sources
         return f"**ours: {row.label} (exact masks)**" if config == "epg" else f"ours: {row.label} (exact masks)"
     return f"ours: {row.config_label(config)}"
@@ -56,7 +59,7 @@ def _pct(r: dict | None, ci: bool = True) -> str:
     return s
 
 
-def table_one(goal: dict, counts: list[int], rows: dict | None = None) -> str:
+def table_one(goal: dict, counts: list[int], rows: dict | None = None, failed: frozenset = frozenset()) -> str:
     rows = rows if rows is not None else _registry()
     head = "| method | " + " | ".join(f"{n} obj. GSR | {n} obj. ME" for n in counts) + " |"
     lines = [head, "|---|" + "---|---|" * len(counts)]
@@ -70,21 +73,21 @@ def table_one(goal: dict, counts: list[int], rows: dict | None = None) -> str:
         for n in counts:
             v = by.get(str(n))
             cells.append(f"{_pct(v['gsr'])} | {_pct(v['me'], False)}" if v else "- | -")
-        lines.append(f"| {row_name(config, rows)} | " + " | ".join(cells) + " |")
+        lines.append(f"| {row_name(config, rows, failed)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-def table_one_counts(goal: dict, counts: list[int], rows: dict | None = None) -> str:
+def table_one_counts(goal: dict, counts: list[int], rows: dict | None = None, failed: frozenset = frozenset()) -> str:
     rows = rows if rows is not None else _registry()
     lines = ["| row | " + " | ".join(f"{n} obj." for n in counts) + " |", "|---|" + "---|" * len(counts)]
     for config, by in goal["summary"].items():
         cells = [(f"{v['successes']}/{v['targets']} grasped, {v['lost']} lost, {v['pushes']} pushes, "
                   f"{v['rounds']} rounds") if (v := by.get(str(n))) else "-" for n in counts]
-        lines.append(f"| {row_name(config, rows)} | " + " | ".join(cells) + " |")
+        lines.append(f"| {row_name(config, rows, failed)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-def table_two(clearing: dict, counts: list[int], rows: dict | None = None) -> str:
+def table_two(clearing: dict, counts: list[int], rows: dict | None = None, failed: frozenset = frozenset()) -> str:
     rows = rows if rows is not None else _registry()
     head = "| method | " + " | ".join(f"{n} obj. GSR | {n} obj. DR" for n in counts) + " |"
     lines = [head, "|---|" + "---|---|" * len(counts)]
@@ -109,7 +112,8 @@ def table_two(clearing: dict, counts: list[int], rows: dict | None = None) -> st
     return "\n".join(lines)
 
 
-def table_two_counts(clearing: dict, counts: list[int], rows: dict | None = None) -> str:
+def table_two_counts(clearing: dict, counts: list[int], rows: dict | None = None,
+                     failed: frozenset = frozenset()) -> str:
     rows = rows if rows is not None else _registry()
     lines = ["| row | " + " | ".join(f"{n} obj." for n in counts) + " |", "|---|" + "---|" * len(counts)]
     for config, by in clearing["summary"].items():
@@ -117,11 +121,11 @@ def table_two_counts(clearing: dict, counts: list[int], rows: dict | None = None
                   f"pushes, {v['fallen']} off the table; ends: "
                   + ", ".join(f"{k} {c}" for k, c in sorted(v["ends"].items())))
                  if (v := by.get(str(n))) else "-" for n in counts]
-        lines.append(f"| {row_name(config, rows)} | " + " | ".join(cells) + " |")
+        lines.append(f"| {row_name(config, rows, failed)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-def table_three(constrained: dict, cases: list[int], rows: dict | None = None) -> str:
+def table_three(constrained: dict, cases: list[int], rows: dict | None = None, failed: frozenset = frozenset()) -> str:
     rows = rows if rows is not None else _registry()
     lines = ["| method | " + " | ".join(f"case {c}" for c in cases) + " | total |", "|---|" + "---|" * (len(cases) + 1)]
     for r in rows.values():
@@ -132,7 +136,7 @@ def table_three(constrained: dict, cases: list[int], rows: dict | None = None) -
     for config, by in constrained["summary"].items():
         cells = [f"{by[str(c)]['successes']}/{by[str(c)]['iterations']}" if str(c) in by else "-" for c in cases]
         k, n = sum(v["successes"] for v in by.values()), sum(v["iterations"] for v in by.values())
-        lines.append(f"| {row_name(config, rows)} (simulated) | " + " | ".join(cells) + f" | {k}/{n} |")
+        lines.append(f"| {row_name(config, rows, failed)} (simulated) | " + " | ".join(cells) + f" | {k}/{n} |")
     return "\n".join(lines)
 
 

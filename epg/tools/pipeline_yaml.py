@@ -91,7 +91,7 @@ def evaluation_stage(row: Row, task: str) -> Stage:
     imports = (*families, _module(row.policy), *(_module(n.loader) for n in row.nets),
                _module(row.threshold_settings))
     return Stage(name, "pipeline.evaluate", (*args, "--out", out),
-                 ("sim", "train_critic.crop_px", "push.max", "push.tau", "push.reach_m",
+                 ("sim", "push.max", "push.tau", "push.reach_m",
                   *(f"evaluate.{k}" for k in EVAL_KEYS[task]), *threshold),
                  data=tuple(dict.fromkeys(n.path for n in row.nets)),
                  reports=(f"{out}/results.json", f"{out}/table.csv", f"{out}/pictures"),

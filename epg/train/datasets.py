@@ -15,7 +15,7 @@ from torch.utils.data import Dataset
 
 from epg.action_space import ActionSpace
 from epg.data.store import GraspStore
-from epg.models.augmentation import rotation_augment
+from epg.models.augmentation import rotated_crop, rotation_augment, window_px
 from epg.models.inputs import critic_inputs, crop_window
 from epg.train.sampling import split_key
 
@@ -111,13 +111,23 @@ class GraspCropDataset(Dataset):
             o = int(observations[item])
             size = a.image_size
             center_r = center_c = size // 2
-        height = crop_window(a.height[o], center_r, center_c, size)
         mine = self._by_obs[o]
-        top, left = center_r - size // 2, center_c - size // 2
-        k, r, c = a.g_index[mine, 0], a.g_index[mine, 1] - top, a.g_index[mine, 2] - left
-        inside = (r >= 0) & (r < size) & (c >= 0) & (c < size)
-        k, r, c, y = k[inside], r[inside], c[inside], a.g_label[mine][inside]
-        if self.augment:
+        if self.augment and self.crop:
+            # the crop of the scene rotated about the crop's centre, cut from a rotated window larger than its
+            # diagonal: the neighbours that decided each label stay in its input (a rotated crop's corners would be
+            # empty table)
+            rot = rotated_crop(a.height[o], center_r, center_c, size, float(10 * rng.integers(36)), a.pixel_size_m,
+                               grasp_index=tuple(a.g_index[mine].T))
+            height = rot.images.astype(np.float32)
+            (k, r, c), keep = rot.grasp_index, rot.grasp_valid
+            k, r, c, y = k[keep], r[keep], c[keep], a.g_label[mine][keep]
+        else:
+            height = crop_window(a.height[o], center_r, center_c, size)
+            top, left = center_r - size // 2, center_c - size // 2
+            k, r, c = a.g_index[mine, 0], a.g_index[mine, 1] - top, a.g_index[mine, 2] - left
+            inside = (r >= 0) & (r < size) & (c >= 0) & (c < size)
+            k, r, c, y = k[inside], r[inside], c[inside], a.g_label[mine][inside]
+        if self.augment and not self.crop:  # whole observations: rotated about the image centre
             space = ActionSpace(image_size=size, workspace_m=size * a.pixel_size_m)
             angle = float(10 * rng.integers(36))
             rot = rotation_augment(space, angle, images=height, grasp_index=(k, r, c))
@@ -164,8 +174,19 @@ class CriticDataset(Dataset):
         rng = np.random.default_rng([self.seed, epoch, item])
         g = ids[item]
         o = a.g_obs[g]
-        maps = critic_inputs(a.height[o], a.label[o], int(a.g_target[g]), a.g_pose[g], a.space, self.crop)
-        if self.augment:
+        if self.augment and self.crop:
+            # the maps of a window larger than the crop's diagonal, rotated about the grasp, then cut to the crop:
+            # no empty corners where the scene's neighbours were (``rotated_crop``)
+            big = window_px(self.crop)
+            maps = critic_inputs(a.height[o], a.label[o], int(a.g_target[g]), a.g_pose[g], a.space, big)
+            space = ActionSpace(image_size=big, workspace_m=big * a.pixel_size_m)
+            rot = rotation_augment(space, float(10 * rng.integers(36)), images=maps[:1], masks=maps[1:])
+            off = (big - self.crop) // 2
+            cut = (slice(None), slice(off, off + self.crop), slice(off, off + self.crop))
+            maps = np.concatenate([rot.images, rot.masks])[cut].astype(np.float32)
+        else:
+            maps = critic_inputs(a.height[o], a.label[o], int(a.g_target[g]), a.g_pose[g], a.space, self.crop)
+        if self.augment and not self.crop:
             size = maps.shape[-1]
             space = ActionSpace(image_size=size, workspace_m=size * a.pixel_size_m)
             angle = float(10 * rng.integers(36))

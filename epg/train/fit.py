@@ -28,15 +28,15 @@ def is_rank_zero() -> bool:
 class LastGoodCheckpoint(L.Callback):
     """After every validation with finite metrics, overwrite ``path`` with the net's weights."""
 
-    def __init__(self, path: Path, settings):
-        self.path, self.settings, self.saved = Path(path), settings, 0
+    def __init__(self, path: Path, settings, crop_px: int | None = None):
+        self.path, self.settings, self.crop_px, self.saved = Path(path), settings, crop_px, 0
 
     def on_validation_end(self, trainer, module) -> None:
         if trainer.sanity_checking or module.nan_stop or not module.history or trainer.global_rank != 0:
             return
         if not all(math.isfinite(v) for k, v in module.history[-1].items() if k.startswith("val_") and k != "val_auc"):
             return
-        save_checkpoint(self.path, module.net, self.settings)
+        save_checkpoint(self.path, module.net, self.settings, self.crop_px)
         self.saved += 1
 
 
@@ -52,7 +52,8 @@ def fit(module, data: L.LightningDataModule, settings, model_settings, checkpoin
         from epg.tracking import EXPERIMENT, tracking_uri
 
         logger = MLFlowLogger(experiment_name=EXPERIMENT, tracking_uri=tracking_uri(), run_id=mlflow_run_id)
-    saver = LastGoodCheckpoint(checkpoint, model_settings)
+    # CriticNet's input is a crop: its checkpoint records the side, for whoever scores with it
+    saver = LastGoodCheckpoint(checkpoint, model_settings, settings.crop_px if module.net.kind == "criticnet" else None)
     # the tqdm bar (not rich's) also shows progress when the output goes to a log file
     bar = TQDMProgressBar(refresh_rate=10)
     device = resolve_device(settings.accelerator)

@@ -139,7 +139,8 @@ baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulato
   weight_decay: 2.0e-05
   epsilon_start: 0.5       # Xu: 0.5 annealed to 0.1
   epsilon_end: 0.1
-  grasp_q_threshold: 0.8   # grasp when the goal's best grasp Q reaches it (Xu: 1.8 of a maximum of 2; EPG: push.tau)
+  grasp_q_threshold: 0.8   # grasp when the goal's best grasp Q reaches it (Xu: 1.8 of a maximum of 2; EPG: push.tau);
+                           # the evaluation's where calibration is off (calibration_success 0 or gate_targets 0)
   push_gain_margin: 0.1    # push reward +0.5 when the goal's grasp Q rises by more (Xu Eq. 5)
   max_pushes: 5
   stale_actions: 10        # a new scene after 10 actions in a row that changed nothing (VPG)
@@ -147,9 +148,16 @@ baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulato
   max_objects: 15
   replay_size: 500
   mixed_push_steps: 150    # our bandit's steps against Wang's grasp module (EPG's own: push.steps, 900)
-  warm_start_steps: 0      # supervised steps on the grasp store's trials first (0: none, as the default run)
-  warm_start_batch: 8
+  warm_start_steps: 2000   # supervised steps on the grasp store's trials first (0: none); 2.7 min
+  warm_start_batch: 16
   warm_start_lr: 0.001
+  warm_start_crop_px: 64   # windows around each grasp (the net's receptive field: 45 px); 0: whole images
+  wang_goal_input: false   # Wang's public code: goal-agnostic nets, the goal mask masks the grasp Q
+  wang_relaxed_grasp: false  # Wang's paper, Sec. III-A: grasp the peak of all Q values in training
+  gate_targets: 150        # greedy and random grasp trials on held-out training scenes (epg.baselines.gate)
+  gate_min_objects: 10     # the gate's piles: the evaluation's densities (10-25), of training objects
+  gate_max_objects: 25
+  calibration_success: 0.8  # the calibrated threshold: grasps with Q above it succeed this often
   seed: 0
   threads: 2
 

@@ -173,3 +173,39 @@ def test_alternating_stages_train_one_net_at_a_time():
     t._grasp(1, obs, obs.label, goal, q, "alternate_grasp", 0.0)
     t._push(1, obs, obs.label, goal, 0.1, cands, "alternate_push", 0.0)
     assert [k for k, _ in calls] == ["grasp", "push"]
+
+
+@pytest.mark.parametrize("relaxed", [False, True])
+def test_wang_grasps_on_the_goal_mask_as_its_code_unless_relaxed(relaxed):
+    # Wang's public code multiplies the grasp Q by the goal mask in every stage: its training grasps, greedy or
+    # explored, land on the goal; its paper's relaxation (a setting) acts on the peak over all objects
+    sim = _FakeSim(grasp_lifts=0)
+    torch.manual_seed(0)
+    nets = BaselineNets("wang2022", False, SMALL).eval()
+    s = BaselineSettings(steps=10, wang_relaxed_grasp=relaxed).validate()
+    t = BaselineTrainer(sim, nets, s, 0.1, 0.12, np.random.default_rng(0), _Labels())
+    calls = []
+    t.learner.update = lambda kind, samples: calls.append((kind, samples)) or 0.0
+    obs = sim.observe()
+    goal = obs.label == 1
+    q = nets.grasp_maps(obs.height_m, goal, sim.space)
+    for _ in range(40):
+        t._grasp(1, obs, obs.label, goal, q, "grasp", 1.0)  # epsilon 1: every grasp explores
+    on = {int(obs.label[a.action[1], a.action[2]]) for _, samples in calls for a in samples}
+    assert on == ({1, 2} if relaxed else {1})
+
+
+def test_a_goal_agnostic_net_gets_no_relabelled_sample():
+    # without the goal channel both goals' samples would be the same input with opposite labels
+    sim = _FakeSim(grasp_lifts=2)
+    torch.manual_seed(0)
+    nets = BaselineNets("wang2022", False, SMALL).eval()
+    t = BaselineTrainer(sim, nets, BaselineSettings(steps=10).validate(), 0.1, 0.12, np.random.default_rng(0),
+                        _Labels())
+    calls = []
+    t.learner.update = lambda kind, samples: calls.append((kind, samples)) or 0.0
+    obs = sim.observe()
+    goal = obs.label == 1
+    t._grasp(1, obs, obs.label, goal, nets.grasp_maps(obs.height_m, goal, sim.space), "grasp", 0.0)
+    (kind, samples), = calls
+    assert [s.target for s in samples] == [0.0]

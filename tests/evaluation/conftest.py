@@ -22,5 +22,6 @@ def tiny_checkpoints(tmp_path_factory):
     torch.manual_seed(0)
     paths = {}
     for name, build in (("graspnet", build_graspnet), ("criticnet", build_criticnet), ("pushnet", build_pushnet)):
-        paths[name] = str(save_checkpoint(folder / f"{name}.pt", build(ms), ms))
+        paths[name] = str(save_checkpoint(folder / f"{name}.pt", build(ms), ms,
+                                          crop_px=16 if name == "criticnet" else None))
     return paths

@@ -64,3 +64,25 @@ def test_every_row_of_the_papers_tables_gets_our_numbers_in_the_papers_order():
     two = table_two({"summary": summarize("clearing", rows)}, [10])
     assert "| ours: Xu et al. 2021 | 83.3 [44, 97] / 83.3 [44, 97] |" in two
     assert two.index("ours: Xu et al. 2021") < two.index("ours: EPG")
+
+
+def test_a_row_that_failed_its_learning_gate_is_shown_as_failed_with_its_numbers():
+    from epg.methods import all_rows
+    from pipeline.report import _gate_note, failed_rows
+
+    registry = all_rows()
+    gate = {"gate_targets": 100, "gate_greedy_success": 0.3, "gate_greedy_ci": [0.22, 0.4],
+            "gate_random_success": 0.27, "gate_random_ci": [0.19, 0.37], "gate_passed": False, "threshold": 0.8,
+            "threshold_calibrated": False}
+    metrics = {"baselines/wang2022": gate, "baselines/xu2021": {**gate, "gate_passed": True}}
+    # Wang's grasp net failed: its own row and the row that grasps with it, not the one that only pushes with it
+    assert failed_rows(registry, metrics) == {"wang2022", "wang_grasp_epg_push"}
+    goal = {"summary": summarize("goal", [_goal(c, 10, [1, 0], [1, 0]) for c in
+                                          ("xu2021", "wang2022", "wang2022_no_push", "epg_grasp_wang_push")])}
+    text = table_one(goal, [10], registry, frozenset(failed_rows(registry, metrics)))
+    assert "| ours: Wang et al. 2022 (**failed to train**: learning gate) | 50.0 [9, 91] |" in text
+    assert "| ours: Wang et al. 2022, no push (**failed to train**: learning gate) |" in text
+    assert "| ours: Xu et al. 2021 | 50.0" in text and "| ours: Wang (push) + EPG (grasp) | 50.0" in text
+    note = _gate_note(gate)
+    assert "30 % [22, 40] vs random grasps on the goal's mask 27 % [19, 37]" in note and "FAILED" in note
+    assert "passed" in _gate_note({**gate, "gate_passed": True}) and "not run" in _gate_note({})

@@ -43,7 +43,7 @@ def test_round_trip_across_modes(tmp_path, small_settings, kind, saved_in_train_
     model.train(saved_in_train_mode)
     reference = outputs(model.eval(), inputs(kind))
     model.train(saved_in_train_mode)
-    path = save_checkpoint(tmp_path / f"{kind}.pt", model)
+    path = save_checkpoint(tmp_path / f"{kind}.pt", model, crop_px=32 if kind == "criticnet" else None)
     assert not any(k.endswith((".filter", ".expanded_bias")) for k in torch.load(path)["state_dict"])
 
     loaded, loaded_settings = load_checkpoint(path, train=saved_in_train_mode)  # load into the other mode...
@@ -69,7 +69,7 @@ def test_load_weights_from_an_eval_mode_state_dict_refreshes_the_eval_filters(sm
 
 def test_twin_checkpoint_and_mismatch(tmp_path, small_settings):
     twin = build_model("criticnet", small_settings(image_size=32, equivariant=False))
-    path = save_checkpoint(tmp_path / "twin.pt", twin)
+    path = save_checkpoint(tmp_path / "twin.pt", twin, crop_px=32)
     loaded, settings = load_checkpoint(path)
     assert type(loaded).__name__ == "CriticNetCNN" and not settings.equivariant
     torch.testing.assert_close(outputs(loaded, inputs("criticnet")), outputs(twin.eval(), inputs("criticnet")))
@@ -94,3 +94,22 @@ def test_settings_round_trip_through_dict():
     d = s.to_dict()
     d["grasp_widths"] = list(d["grasp_widths"])  # as YAML/JSON would give it back
     assert ModelSettings.from_dict(d) == s
+
+
+def test_criticnet_checkpoint_records_its_crop(tmp_path, small_settings):
+    """Whoever scores with a CriticNet reads the crop it was trained on from its checkpoint, not from params."""
+    from epg.models.checkpoint import critic_crop_px
+
+    critic = build_model("criticnet", small_settings(image_size=32))
+    assert critic_crop_px(save_checkpoint(tmp_path / "c.pt", critic, crop_px=24)) == 24
+    with pytest.raises(ValueError, match="crop"):
+        save_checkpoint(tmp_path / "no_crop.pt", critic)
+    legacy = tmp_path / "legacy.pt"  # a checkpoint written before crops were recorded
+    payload = torch.load(tmp_path / "c.pt")
+    del payload["crop_px"]
+    torch.save(payload, legacy)
+    with pytest.raises(ValueError, match="legacy.pt.*does not record its crop"):
+        critic_crop_px(legacy)
+    graspnet = save_checkpoint(tmp_path / "g.pt", build_model("graspnet", small_settings(image_size=32)))
+    with pytest.raises(ValueError, match="not a CriticNet"):
+        critic_crop_px(graspnet)

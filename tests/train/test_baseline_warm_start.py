@@ -62,3 +62,46 @@ def test_trials_whose_pixel_lies_outside_the_image_are_left_out():
     trials = GraspTrials(store)
     assert len(trials) == 2 and trials.dropped == 2
     assert trials.index.tolist() == [[0, 5, 5], [17, 31, 31]] and trials.success.tolist() == [1, 0]
+
+
+def test_a_window_around_the_grasp_gives_the_whole_image_q():
+    # the net is fully convolutional with a receptive field under the window: at orientation 0 (no resampling)
+    # and a grasp pixel on the stride-4 grid of both paddings, the window's centre Q is the whole image's exactly
+    from epg.baselines.network import GoalQNet
+    from epg.baselines.warm_start import _windows, receptive_field_px
+
+    settings = QNetSettings()
+    assert receptive_field_px(settings) <= 64
+    torch.manual_seed(0)
+    net = GoalQNet(settings).eval()
+    rng = np.random.default_rng(0)
+    height = np.zeros((1, 128, 128), np.float32)
+    for _ in range(12):
+        r, c = rng.integers(10, 118, size=2)
+        height[0, r - 6:r + 6, c - 8:c + 8] = rng.uniform(0.02, 0.06)
+    goal = (height > 0).astype(np.float32)
+    full = net(GoalQNet.inputs(torch.from_numpy(height), torch.from_numpy(goal)), torch.zeros(1))[0]
+    pix = np.array([[0, r, c] for r in (2, 30, 62, 98, 126) for c in (6, 42, 66, 122)])
+    win = net(GoalQNet.inputs(torch.from_numpy(_windows(np.repeat(height, len(pix), 0), pix, 64)),
+                              torch.from_numpy(_windows(np.repeat(goal, len(pix), 0), pix, 64))),
+              torch.zeros(len(pix)))[:, 32, 32]
+    torch.testing.assert_close(win, full[pix[:, 1], pix[:, 2]], rtol=1e-4, atol=1e-5)
+    # at other orientations the two resample differently (another sub-pixel grid): close, not equal (0.87 here)
+    angle = torch.full((len(pix),), 0.7)
+    full = net(GoalQNet.inputs(torch.from_numpy(height), torch.from_numpy(goal)), angle[:1])[0]
+    win = net(GoalQNet.inputs(torch.from_numpy(_windows(np.repeat(height, len(pix), 0), pix, 64)),
+                              torch.from_numpy(_windows(np.repeat(goal, len(pix), 0), pix, 64))), angle)[:, 32, 32]
+    assert np.corrcoef(win.detach().numpy(), full[pix[:, 1], pix[:, 2]].detach().numpy())[0, 1] > 0.8
+
+
+def test_the_windowed_warm_start_learns_and_refuses_a_window_under_the_receptive_field(synthetic_store):
+    space = ActionSpace(image_size=SIZE, workspace_m=0.4)
+    trials = GraspTrials(GraspStore(synthetic_store))
+    train, held_out = np.flatnonzero(trials.obs < 8), np.flatnonzero(trials.obs >= 8)
+    torch.manual_seed(0)
+    nets = BaselineNets("xu2021", goal_input=True, settings=SMALL)
+    warm_start_grasp(nets, trials, space, steps=150, batch_size=8, lr=1e-3, weight_decay=0.0,
+                     rng=np.random.default_rng(0), among=train, crop_px=36)
+    assert ranking_auc(nets, trials, space, held_out) > 0.85  # scored on whole images
+    with pytest.raises(ValueError, match="receptive field"):
+        warm_start_grasp(nets, trials, space, 1, 8, 1e-3, 0.0, np.random.default_rng(0), crop_px=8)

@@ -32,6 +32,10 @@ baselines:
   min_objects: 4
   max_objects: 6
   mixed_push_steps: 4
+  warm_start_steps: 4
+  gate_targets: 4
+  gate_min_objects: 4
+  gate_max_objects: 6
 evaluate:
   object_counts: [5]
   seeds: 1
