@@ -1071,7 +1071,6 @@ stages:
       - evaluate.objects
       - evaluate.pictures
       - evaluate.seed
-      - baselines.grasp_q_threshold
     outs:
       - reports/evaluate/xu2021/goal/results.json:
           cache: false
@@ -1154,7 +1153,6 @@ stages:
       - evaluate.clearing_actions_per_object
       - evaluate.pictures
       - evaluate.seed
-      - baselines.grasp_q_threshold
     outs:
       - reports/evaluate/xu2021/clearing/results.json:
           cache: false
@@ -1232,7 +1230,6 @@ stages:
       - evaluate.constrained_cases
       - evaluate.constrained_iterations
       - evaluate.pictures
-      - baselines.grasp_q_threshold
     outs:
       - reports/evaluate/xu2021/constrained/results.json:
           cache: false
@@ -1313,7 +1310,6 @@ stages:
       - evaluate.objects
       - evaluate.pictures
       - evaluate.seed
-      - baselines.grasp_q_threshold
     outs:
       - reports/evaluate/wang2022/goal/results.json:
           cache: false
@@ -1396,7 +1392,6 @@ stages:
       - evaluate.clearing_actions_per_object
       - evaluate.pictures
       - evaluate.seed
-      - baselines.grasp_q_threshold
     outs:
       - reports/evaluate/wang2022/clearing/results.json:
           cache: false
@@ -1474,7 +1469,6 @@ stages:
       - evaluate.constrained_cases
       - evaluate.constrained_iterations
       - evaluate.pictures
-      - baselines.grasp_q_threshold
     outs:
       - reports/evaluate/wang2022/constrained/results.json:
           cache: false
@@ -1556,7 +1550,6 @@ stages:
       - evaluate.objects
       - evaluate.pictures
       - evaluate.seed
-      - baselines.grasp_q_threshold
     outs:
       - reports/evaluate/wang_grasp_epg_push/goal/results.json:
           cache: false

@@ -198,7 +198,10 @@ def act(args) -> dict:
     for name in DEFAULT_MODELS:
         if not Path(getattr(args, name)).exists():
             raise InputError(f"--{name} {getattr(args, name)}: no checkpoint; train with `dvc repro` first")
-    crop = critic_crop_px(args.criticnet)  # the crop CriticNet was trained on
+    try:
+        crop = critic_crop_px(args.criticnet)  # the crop CriticNet was trained on
+    except ValueError as e:
+        raise InputError(f"--criticnet {args.criticnet}: {e}") from e
     torch.set_num_threads(2)
     nets = {name: export_for_inference(load_checkpoint(getattr(args, name))[0]) for name in DEFAULT_MODELS}
     size = load_checkpoint(args.graspnet)[1].image_size

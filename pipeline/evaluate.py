@@ -51,7 +51,12 @@ def row_threshold(params: dict, row: Row, paths: dict[str, str]) -> float:
         if not isinstance(ck, dict) or not isinstance(ck.get("threshold"), (int, float)):
             raise ValueError(f"{path}: the {row.threshold_net} checkpoint holds no calibrated grasp threshold "
                              f"(key 'threshold'); rerun `dvc repro {' '.join(row.trained_by)}`")
-        return float(ck["threshold"])
+        t = float(ck["threshold"])
+        if not 0.0 <= t <= 1.0:
+            raise ValueError(f"{path}: the {row.threshold_net} checkpoint's grasp threshold {t} is outside [0, 1] "
+                             f"(the rule compares it with Q clipped to [0, 1]); rerun `dvc repro "
+                             f"{' '.join(row.trained_by)}`")
+        return t
     name, key = row.threshold.split(".")
     return getattr(section(params, name, resolve(row.threshold_settings)), key)
 

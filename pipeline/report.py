@@ -229,8 +229,8 @@ def _baseline_notes(rows: dict, row_metrics: dict) -> str:
                      f"its grasps {_rate(m.get('goal_grasp_success_last_quarter'))} (any object lifted: "
                      f"{_rate(m.get('lift_rate_last_quarter'))})." + _warm_start_note(m) + _gate_note(m))
     lines.append(f"- Wang (grasp) + EPG (push): our bandit, {mixed.get('steps')} steps against Wang's grasp module in "
-                 f"{mixed.get('train_wall_s', 0) / 60:.1f} min; rule: ours, `baselines.grasp_q_threshold` on Wang's "
-                 "Q.")
+                 f"{mixed.get('train_wall_s', 0) / 60:.1f} min; rule: ours, on Wang's Q with Wang's calibrated "
+                 "threshold.")
     lines.append("- Wang (push) + EPG (grasp): Wang's push net as trained above (against its own grasp net), our "
                  "GraspNet and CriticNet, `push.tau`.")
     lines.append(f"- Non-equivariant: the twins on the same data, steps and settings as EPG (PushNet "
@@ -253,9 +253,15 @@ def _gate_note(m: dict) -> str:
         return " Learning gate: not run."
     g, r = m["gate_greedy_ci"], m["gate_random_ci"]
     verdict = "passed" if m["gate_passed"] else "**FAILED: this row is reported as failed to train**"
-    threshold = (f"calibrated grasp threshold Q >= {m['threshold']:.3f} (greedy grasps at or above it succeeded "
-                 f"{_rate(m.get('threshold_success'))} of {m.get('threshold_trials')})"
-                 if m.get("threshold_calibrated") else f"grasp threshold {m['threshold']:.3f} (not calibrated)")
+    if not m.get("threshold_calibrated"):
+        threshold = f"grasp threshold {m['threshold']:.3f} (not calibrated: `baselines.grasp_q_threshold`)"
+    elif m.get("threshold_chance_reached"):
+        threshold = (f"calibrated grasp threshold: score >= {m['threshold']:.3f} (fitted chance of success there "
+                     f"{_rate(m.get('threshold_fitted_chance'))}; {m.get('threshold_trials')} of the greedy trials "
+                     f"at or above it)")
+    else:
+        threshold = (f"no score reached the calibration's chance of success (best fitted "
+                     f"{_rate(m.get('threshold_fitted_chance'))}): threshold 1, it grasps after `push.max` pushes")
     return (f" Learning gate on {m['gate_targets']} goals of held-out training scenes: greedy grasps "
             f"{_rate(m['gate_greedy_success'])} [{100 * g[0]:.0f}, {100 * g[1]:.0f}] vs random grasps on the goal's "
             f"mask {_rate(m['gate_random_success'])} [{100 * r[0]:.0f}, {100 * r[1]:.0f}]: {verdict}; {threshold}.")

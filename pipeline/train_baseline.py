@@ -57,8 +57,8 @@ def main(argv: list[str] | None = None) -> None:
         trainer = BaselineTrainer(sim, nets, bs, sim_s.push_distance_m, reach, np.random.default_rng(bs.seed),
                                   SimMasks())
         history = trainer.run(lambda row: (history_rows.append(row), on_step(row)))
-        gate = _gate(sim, nets, bs, args.method)
-        nets.save(out, {"threshold": gate["threshold"], "gate": gate})
+        gate, trials = _gate(sim, nets, bs, args.method)
+        nets.save(out, {"threshold": gate["threshold"], "gate": gate, "gate_trials": trials})
         reports.mkdir(parents=True, exist_ok=True)
         _write_curve(history, reports / "curve.csv")
         plot_baseline_curves(history, reports / "curve.png", NAMES[args.method])
@@ -66,31 +66,31 @@ def main(argv: list[str] | None = None) -> None:
                artifacts=(out,))
 
 
-def _gate(sim, nets: BaselineNets, bs: BaselineSettings, method: str) -> dict:
+def _gate(sim, nets: BaselineNets, bs: BaselineSettings, method: str) -> tuple[dict, list]:
     """The learning gate and the calibrated grasp threshold (``epg.baselines.gate``) on held-out training scenes
-    drawn from their own random stream."""
-    from epg.baselines.gate import calibrate, run_gate
+    drawn from their own random stream: (metrics, the greedy trials as (Q, success))."""
+    from epg.baselines.gate import gate_metrics, run_gate
     from epg.baselines.policy import QGraspModule
 
     if not bs.gate_targets:
-        return {"threshold": bs.grasp_q_threshold, "threshold_calibrated": False}
+        return {"threshold": bs.grasp_q_threshold, "threshold_calibrated": False}, []
     result = run_gate(sim, QGraspModule(nets, sim.space), SimMasks(), bs.gate_targets, bs.gate_min_objects,
                       bs.gate_max_objects, np.random.default_rng([bs.seed, 2]), desc=f"gate {method}")
-    m = result.rates()
-    if bs.calibration_success > 0:
-        t, rate, n = calibrate(result.greedy, bs.calibration_success, bs.grasp_q_threshold)
-        m.update(threshold=t, threshold_calibrated=n > 0, threshold_success=rate if n else None,
-                 threshold_trials=n)
+    m = gate_metrics(result, bs.calibration_success, bs.grasp_q_threshold)
+    if not m["threshold_calibrated"]:
+        how = "not calibrated: baselines.grasp_q_threshold"
+    elif m["threshold_chance_reached"]:
+        how = (f"fitted chance of success there {m['threshold_fitted_chance']:.2f}, {m['threshold_trials']} trials "
+               f"at or above it")
     else:
-        m.update(threshold=bs.grasp_q_threshold, threshold_calibrated=False)
+        how = (f"no score reached a fitted chance of {bs.calibration_success} (best "
+               f"{m['threshold_fitted_chance']:.2f}): grasps only after push.max pushes")
     print(f"[train_baseline] gate on {m['gate_targets']} held-out training goals: greedy "
           f"{m['gate_greedy_success']:.3f} [{m['gate_greedy_ci'][0]:.3f}, {m['gate_greedy_ci'][1]:.3f}] vs random "
           f"{m['gate_random_success']:.3f} [{m['gate_random_ci'][0]:.3f}, {m['gate_random_ci'][1]:.3f}]: "
           f"{'passed' if m['gate_passed'] else 'FAILED (reported as failed to train)'}; grasp threshold "
-          f"{m['threshold']:.3f}" + (f" (greedy grasps at or above it: {m['threshold_success']:.2f} of "
-                                       f"{m['threshold_trials']})" if m.get("threshold_trials")
-                                       else " (not calibrated)"))
-    return m
+          f"{m['threshold']:.3f} ({how})")
+    return m, result.greedy
 
 
 def _warm_start(nets: BaselineNets, store_path: str, bs: BaselineSettings, space) -> dict:

@@ -116,9 +116,6 @@ CLEARING = {"evaluate_clearing", "evaluate_clearing_xu2021", "evaluate_clearing_
 CONSTRAINED = {"evaluate_constrained", "evaluate_constrained_xu2021", "evaluate_constrained_wang2022"}
 EVALUATE = {"evaluate_goal"} | GOAL_ROWS | CLEARING | CONSTRAINED
 BASELINES = {"train_baseline_xu2021", "train_baseline_wang2022"}
-# the rows that grasp with a baseline's Q (the others grasp at push.tau)
-BASELINE_GRASP = {"evaluate_goal_wang_grasp_epg_push"} | {f"evaluate_{task}_{m}" for m in ("xu2021", "wang2022")
-                                                          for task in ("goal", "clearing", "constrained")}
 TWINS = {"train_grasp_twin", "train_critic_twin", "train_push_twin"}
 BANDITS = {"train_push", "train_push_twin", "train_push_wang_grasp"}
 
@@ -157,7 +154,10 @@ def keys_repo(tmp_path_factory):
                                          (("evaluate", "clearing_max_failures"), CLEARING),
                                          (("baselines", "steps"), BASELINES),
                                          (("baselines", "mixed_push_steps"), {"train_push_wang_grasp"}),
-                                         (("baselines", "grasp_q_threshold"), BASELINES | BASELINE_GRASP),
+                                         # the rows that grasp with a baseline's Q read its threshold from the
+                                         # checkpoint (calibrated by the training, which reads this key)
+                                         (("baselines", "grasp_q_threshold"), BASELINES),
+                                         (("baselines", "calibration_success"), BASELINES),
                                          (("evaluate", "workers"), set()),
                                          (("collect", "workers"), set()),  # the store does not depend on it
                                          (("collect", "n_scenes"), {"collect"})])

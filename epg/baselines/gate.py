@@ -7,9 +7,10 @@ mask at a random orientation: what a net that learned nothing does). A row is re
 greedy grasps beat the random ones (``passed``: the greedy success rate's 95 % Wilson lower bound above the random
 rate).
 
-The same greedy trials calibrate the row's grasp threshold: the lowest Q at which the greedy grasps with at least
-that Q succeed at least ``precision`` of the time (EPG's ``push.tau`` is such a chance on CriticNet's score), so a
-baseline's rule "grasp when Q reaches the threshold" means the same for every method whatever the scale of its Q.
+The same greedy trials calibrate the row's grasp threshold: the lowest score (Q clipped to [0, 1]) whose chance
+of success, fitted by isotonic regression on the trials, is at least ``calibration_success`` (EPG's ``push.tau``
+is such a chance on CriticNet's score), so a baseline's rule "grasp when the score reaches the threshold" means
+"grasp when this grasp is likely enough to succeed", whatever the scale of its Q.
 Xu's code grasps at Q > 1.5 and Wang's at Q > 2.5 on their own reward scales; a calibrated threshold stands in for
 those hand-set values (a difference from both papers, stated in the README).
 """
@@ -47,24 +48,50 @@ class GateResult:
                 "gate_passed": bool(len(g) and g_lo > rand)}
 
 
-def calibrate(greedy: list[tuple[float, bool]], precision: float, fallback: float) -> tuple[float, float, int]:
-    """(threshold, success rate of the trials at or above it, their count). The lowest Q whose trials at or above
-    it succeed at least ``precision`` of the time (at least ``MIN_ABOVE`` of them); where no Q gets there, the Q
-    whose trials above it succeed most often; ``fallback`` (and nan) with fewer than ``MIN_ABOVE`` trials."""
+def isotonic(means: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """The non-decreasing weighted least-squares fit of ``means`` in the order given (pool adjacent violators)."""
+    blocks: list[list[float]] = []  # [mean, weight, members]
+    for m, w in zip(means.astype(float), weights.astype(float), strict=True):
+        blocks.append([m, w, 1])
+        while len(blocks) > 1 and blocks[-2][0] > blocks[-1][0]:
+            (m1, w1, k1), (m2, w2, k2) = blocks.pop(-2), blocks.pop(-1)
+            blocks.append([(m1 * w1 + m2 * w2) / (w1 + w2), w1 + w2, k1 + k2])
+    return np.concatenate([np.full(k, m) for m, _, k in blocks]) if blocks else np.zeros(0)
+
+
+def calibrate(greedy: list[tuple[float, bool]], chance: float, fallback: float) -> tuple[float, float, int, bool]:
+    """(threshold, the fitted chance of success there, trials at or above it, whether ``chance`` was reached).
+
+    The chance of success as a function of the grasp's score (Q clipped to [0, 1], as the rule compares it) is
+    fitted by isotonic regression on the greedy trials (trials of equal score pooled); the threshold is the lowest
+    score whose fitted chance is at least ``chance``, so that, as with EPG's ``push.tau`` on CriticNet's score,
+    the rule grasps when *this* grasp is likely enough to succeed. At least ``MIN_ABOVE`` trials must lie at or
+    above it; where no score gets there, the threshold is 1 (only a grasp scored 1 is taken before ``push.max``
+    pushes) and the flag is False. ``fallback`` (flag False) with fewer than ``MIN_ABOVE`` trials."""
     if len(greedy) < MIN_ABOVE:
-        return fallback, float("nan"), 0
-    order = sorted(greedy, key=lambda t: -t[0])
-    q = np.array([t[0] for t in order])
-    hits = np.cumsum([t[1] for t in order])
-    n = np.arange(1, len(order) + 1)
-    rate = hits / n
-    # a threshold admits every trial of its Q: only the last of a run of equal Q values is a candidate
-    cand = np.flatnonzero((n >= MIN_ABOVE) & np.r_[q[1:] != q[:-1], True])
-    if not len(cand):
-        return fallback, float("nan"), 0
-    ok = cand[rate[cand] >= precision]
-    i = int(ok[-1]) if len(ok) else int(cand[np.argmax(rate[cand])])
-    return float(q[i]), float(rate[i]), int(n[i])
+        return fallback, float("nan"), 0, False
+    q = np.clip([t[0] for t in greedy], 0.0, 1.0)
+    ok = np.array([t[1] for t in greedy], float)
+    levels, inverse, counts = np.unique(q, return_inverse=True, return_counts=True)
+    fit = isotonic(np.bincount(inverse, weights=ok) / counts, counts)
+    above = counts[::-1].cumsum()[::-1]  # trials at or above each level
+    good = np.flatnonzero((fit >= chance) & (above >= MIN_ABOVE))
+    if not len(good):
+        return 1.0, float(fit[-1]), int(counts[-1] if levels[-1] >= 1.0 else 0), False
+    i = int(good[0])
+    return float(levels[i]), float(fit[i]), int(above[i]), True
+
+
+def gate_metrics(result: GateResult, chance: float, fallback: float) -> dict:
+    """The gate's rates and the threshold calibrated on its greedy trials (``chance`` 0: ``fallback``, not
+    calibrated), as the training stage reports them."""
+    m = result.rates()
+    if chance <= 0:
+        return {**m, "threshold": fallback, "threshold_calibrated": False}
+    t, fitted, n, met = calibrate(result.greedy, chance, fallback)
+    return {**m, "threshold": t, "threshold_calibrated": len(result.greedy) >= MIN_ABOVE,
+            "threshold_chance_reached": met, "threshold_fitted_chance": fitted if n else None,
+            "threshold_trials": n}
 
 
 def run_gate(sim, grasp: QGraspModule, masks, n_targets: int, min_objects: int, max_objects: int,

@@ -17,8 +17,9 @@ CHECKPOINT_FORMAT = "epg.baselines/1"
 class BaselineNets:
     """A baseline's grasp and push Q-networks and how they read the goal.
 
-    ``goal_input``: the goal mask is an input channel (Xu et al. 2021, and Wang et al. 2022's "mask" variant, which
-    both baselines use); False is a goal-agnostic net (Wang's "no mask" variant), whose maps do not depend on it.
+    ``goal_input``: the goal mask is an input channel (Xu et al. 2021, and Wang et al. 2022's "mask" variant,
+    ``baselines.wang_goal_input``); False is a goal-agnostic net (Wang as its public code, the default), whose maps
+    do not depend on it.
     """
 
     def __init__(self, method: str, goal_input: bool, settings: QNetSettings | None = None):

@@ -31,7 +31,7 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
     """Epsilon-greedy exploration, annealed linearly to ``epsilon_end`` over the training steps (Xu: 0.5 to 0.1)."""
     epsilon_end: float = 0.1
     grasp_q_threshold: float = 0.8  # grasp when the goal's best grasp Q reaches it (Xu: 1.8 of a maximum of 2;
-    # EPG: push.tau); the evaluation's where calibration is off (calibration_success 0 or gate_targets 0)
+    # EPG: push.tau); the evaluation's where it is not calibrated (calibration_success 0, or under 10 gate trials)
     """Grasp when the best goal grasp Q reaches this, else push (in training; in the evaluation where the
     threshold is not calibrated, see ``calibration_success``). Xu's paper grasps at Q > 1.8 with a grasp reward
     of 1 and discount 0.5 (a maximum of 2: 90 %), its test code at 1.5 (75 %); our grasp is terminal, so Q
@@ -81,10 +81,10 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
     """Objects in the gate's piles (training objects, fresh seeds): the evaluation's densities, so that the
     calibrated threshold is set where the rule is used (on 5-15-object piles a warm-started net's greedy grasps
     succeed so often that any Q passes)."""
-    calibration_success: float = 0.8  # the calibrated threshold: grasps with Q above it succeed this often
-    """The calibrated grasp threshold is the lowest Q at which the held-out greedy grasps with at least that Q
-    succeed this share of the time (EPG grasps when CriticNet's score, a chance of success, reaches push.tau,
-    0.8). 0: no calibration."""
+    calibration_success: float = 0.8  # the calibrated threshold: the score whose fitted chance of success is this
+    """The calibrated grasp threshold is the lowest score (Q clipped to [0, 1]) whose chance of success, fitted by
+    isotonic regression on the gate's greedy trials, is at least this (EPG grasps when CriticNet's score, a chance
+    of success, reaches push.tau, 0.8); 1 where no score gets there. 0: no calibration."""
     seed: int = 0
     threads: int = 2
 
@@ -106,6 +106,9 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
         if self.warm_start_steps < 0 or self.warm_start_batch < 1 or self.warm_start_lr <= 0:
             raise ValueError(f"warm_start_steps must be >= 0, warm_start_batch >= 1 and warm_start_lr > 0 (got "
                              f"{self.warm_start_steps}, {self.warm_start_batch}, {self.warm_start_lr})")
+        if self.wang_relaxed_grasp and not self.wang_goal_input:
+            raise ValueError("baselines.wang_relaxed_grasp needs baselines.wang_goal_input: a goal-agnostic net "
+                             "grasping any object would learn that lifting a non-goal object fails")
         if not 1 <= self.gate_min_objects <= self.gate_max_objects:
             raise ValueError(f"need 1 <= gate_min_objects <= gate_max_objects (got {self.gate_min_objects}, "
                              f"{self.gate_max_objects})")

@@ -39,19 +39,20 @@ def save_checkpoint(path: str | Path, model: nn.Module, settings: ModelSettings 
                     crop_px: int | None = None) -> Path:
     """Write ``{kind, class, settings, crop_px, state_dict}`` (without escnn eval buffers) with ``torch.save``.
 
-    ``crop_px``: the side of the crops a CriticNet was trained on (required for CriticNet, whose input is such a
-    crop: whoever scores with the net reads it back with ``critic_crop_px``, not from params).
+    ``crop_px``: the side of the crops a CriticNet was trained on (0: whole images; required for CriticNet, whose
+    input is such a crop: whoever scores with the net reads it back with ``critic_crop_px``, not from params).
     """
     if getattr(model, "exported", False):
         raise ValueError("save the escnn model, not its export (export_for_inference rebuilds it)")
-    if model.kind == "criticnet" and not crop_px:
-        raise ValueError(f"{path}: a CriticNet checkpoint must record the crop it was trained on (crop_px)")
+    if model.kind == "criticnet" and crop_px is None:
+        raise ValueError(f"{path}: a CriticNet checkpoint must record the crop it was trained on (crop_px, "
+                         f"train_critic.crop_px; 0: whole images)")
     settings = settings if settings is not None else model.settings
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     payload = {"format": CHECKPOINT_FORMAT, "kind": model.kind, "class": type(model).__name__,
                "settings": settings.to_dict(), "state_dict": strip_escnn_buffers(model.state_dict())}
-    if crop_px:
+    if crop_px is not None:
         payload["crop_px"] = int(crop_px)
     torch.save(payload, path)
     return path
@@ -64,7 +65,8 @@ def critic_crop_px(path: str | Path) -> int:
         raise ValueError(f"{path} is not a CriticNet checkpoint ({CHECKPOINT_FORMAT}, kind criticnet)")
     if "crop_px" not in payload:
         raise ValueError(f"{path}: this CriticNet checkpoint does not record its crop (written before checkpoints "
-                         f"recorded it); retrain it with `dvc repro train_critic`")
+                         f"recorded it); retrain it with `dvc repro train_critic train_push` (train_push writes the "
+                         f"fine-tuned CriticNet the evaluation loads)")
     return int(payload["crop_px"])
 
 

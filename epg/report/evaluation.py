@@ -108,7 +108,7 @@ def table_two(clearing: dict, counts: list[int], rows: dict | None = None, faile
             gsr = f"{_pct(a['gsr']) if a else '-'} / {_pct(b['gsr']) if b else '-'}"
             dr = f"{_pct(a['dr']) if a else '-'} / {_pct(b['dr']) if b else '-'}"
             cells.append(f"{gsr} | {dr}")
-        lines.append(f"| {row_name(method, rows)} | " + " | ".join(cells) + " |")
+        lines.append(f"| {row_name(method, rows, failed)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

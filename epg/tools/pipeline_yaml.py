@@ -86,7 +86,8 @@ def evaluation_stage(row: Row, task: str) -> Stage:
     args = ["--task", task, "--method", row.name]
     for net in row.nets:
         args += ["--net", f"{net.role}={net.path}"]
-    threshold = () if row.threshold == "push.tau" else (row.threshold,)
+    # a threshold the training calibrated comes from the checkpoint (a data dep), not from params
+    threshold = () if row.threshold == "push.tau" or row.threshold_net else (row.threshold,)
     families = FAMILIES[: FAMILIES.index(family_of(row.name)) + 1]
     imports = (*families, _module(row.policy), *(_module(n.loader) for n in row.nets),
                _module(row.threshold_settings))

@@ -15,7 +15,7 @@ from torch.utils.data import Dataset
 
 from epg.action_space import ActionSpace
 from epg.data.store import GraspStore
-from epg.models.augmentation import rotated_crop, rotation_augment, window_px
+from epg.models.augmentation import rotated_crop, rotation_augment
 from epg.models.inputs import critic_inputs, crop_window
 from epg.train.sampling import split_key
 
@@ -175,15 +175,13 @@ class CriticDataset(Dataset):
         g = ids[item]
         o = a.g_obs[g]
         if self.augment and self.crop:
-            # the maps of a window larger than the crop's diagonal, rotated about the grasp, then cut to the crop:
-            # no empty corners where the scene's neighbours were (``rotated_crop``)
-            big = window_px(self.crop)
-            maps = critic_inputs(a.height[o], a.label[o], int(a.g_target[g]), a.g_pose[g], a.space, big)
-            space = ActionSpace(image_size=big, workspace_m=big * a.pixel_size_m)
-            rot = rotation_augment(space, float(10 * rng.integers(36)), images=maps[:1], masks=maps[1:])
-            off = (big - self.crop) // 2
-            cut = (slice(None), slice(off, off + self.crop), slice(off, off + self.crop))
-            maps = np.concatenate([rot.images, rot.masks])[cut].astype(np.float32)
+            # the whole observation's maps rotated about the grasp, then cut to the crop (``rotated_crop``): no
+            # empty corners where the scene's neighbours were
+            full = critic_inputs(a.height[o], a.label[o], int(a.g_target[g]), a.g_pose[g], a.space, 0)
+            row, col = a.space.xy_to_pixel(*a.g_pose[g][:2])
+            rot = rotated_crop(full[:1], int(row), int(col), self.crop, float(10 * rng.integers(36)),
+                               a.pixel_size_m, masks=full[1:])
+            maps = np.concatenate([rot.images, rot.masks]).astype(np.float32)
         else:
             maps = critic_inputs(a.height[o], a.label[o], int(a.g_target[g]), a.g_pose[g], a.space, self.crop)
         if self.augment and not self.crop:

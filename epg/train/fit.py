@@ -53,7 +53,8 @@ def fit(module, data: L.LightningDataModule, settings, model_settings, checkpoin
 
         logger = MLFlowLogger(experiment_name=EXPERIMENT, tracking_uri=tracking_uri(), run_id=mlflow_run_id)
     # CriticNet's input is a crop: its checkpoint records the side, for whoever scores with it
-    saver = LastGoodCheckpoint(checkpoint, model_settings, settings.crop_px if module.net.kind == "criticnet" else None)
+    saver = LastGoodCheckpoint(checkpoint, model_settings, settings.crop_px if module.net.kind == "criticnet"
+                               else None)
     # the tqdm bar (not rich's) also shows progress when the output goes to a log file
     bar = TQDMProgressBar(refresh_rate=10)
     device = resolve_device(settings.accelerator)

@@ -86,6 +86,6 @@ class CriticTrainSettings(TrainSettings):
     steps_per_epoch: int = 200  # 3,200 fresh grasps per epoch
     batch_size: int = 16
     crop_px: int = 48
-    """Side of the crop around each grasp that CriticNet scores, in training and wherever it scores grasps (the
-    push stages and evaluation read it from this section); 0 = whole images."""
+    """Side of the crop around each grasp that CriticNet scores; 0 = whole images. Recorded in the CriticNet
+    checkpoint, from which the push stages, the evaluation and ``epg.act`` read it."""
     closed_loop_scenes: int = 0  # CriticNet has no closed-loop check

@@ -140,7 +140,8 @@ baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulato
   epsilon_start: 0.5       # Xu: 0.5 annealed to 0.1
   epsilon_end: 0.1
   grasp_q_threshold: 0.8   # grasp when the goal's best grasp Q reaches it (Xu: 1.8 of a maximum of 2; EPG: push.tau);
-                           # the evaluation's where calibration is off (calibration_success 0 or gate_targets 0)
+                           # the evaluation's where it is not calibrated (calibration_success 0, or under 10 gate
+                           # trials)
   push_gain_margin: 0.1    # push reward +0.5 when the goal's grasp Q rises by more (Xu Eq. 5)
   max_pushes: 5
   stale_actions: 10        # a new scene after 10 actions in a row that changed nothing (VPG)
@@ -157,7 +158,7 @@ baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulato
   gate_targets: 150        # greedy and random grasp trials on held-out training scenes (epg.baselines.gate)
   gate_min_objects: 10     # the gate's piles: the evaluation's densities (10-25), of training objects
   gate_max_objects: 25
-  calibration_success: 0.8  # the calibrated threshold: grasps with Q above it succeed this often
+  calibration_success: 0.8  # the calibrated threshold: the score whose fitted chance of success is this
   seed: 0
   threads: 2
 

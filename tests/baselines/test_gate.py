@@ -15,35 +15,33 @@ from epg.sim.masks import SimMasks
 SMALL = QNetSettings(stem_width=4, growth=4, layers_per_block=(1,), head_width=4)
 
 
-def test_calibration_finds_the_lowest_q_whose_grasps_above_succeed_often_enough():
-    # Q 0, 0.01, ..., 0.99; grasps with Q >= 0.6 succeed (40), the others fail: the 40 successes keep a rate of
-    # at least 0.8 with up to 10 failures admitted, so the threshold is Q 0.50
-    q = np.linspace(0, 0.99, 100)
-    trials = [(float(v), bool(v >= 0.6)) for v in q]
-    t, rate, n = calibrate(trials, 0.8, fallback=0.5)
-    above = [(v, s) for v, s in trials if v >= t]
-    assert rate >= 0.8 and n == len(above) and np.mean([s for _, s in above]) == pytest.approx(rate)
-    # the next lower Q would bring the rate under 0.8
-    lower = max(v for v, _ in trials if v < t)
-    assert np.mean([s for v, s in trials if v >= lower]) < 0.8
-    assert t == pytest.approx(0.5) and n == 50
+def test_calibration_finds_the_lowest_score_whose_own_chance_of_success_is_high_enough():
+    # scores 0, 0.01, ..., 0.99; grasps at 0.6 or more succeed, the others fail: the fitted chance is 0 below 0.6
+    # and 1 from it, so the threshold is 0.6 (not lower, where every grasp fails, however many succeed above)
+    trials = [(float(v), bool(v >= 0.6)) for v in np.round(np.linspace(0, 0.99, 100), 2)]
+    t, chance, n, met = calibrate(trials, 0.8, fallback=0.5)
+    assert (t, chance, n, met) == (pytest.approx(0.6), 1.0, 40, True)
+    # a chance that rises with the score: 0.5 below 0.5, 0.9 from 0.5 (every tenth fails)
+    trials = [(i / 200, i % 2 == 0) for i in range(100)] + [(0.5 + i / 200, i % 10 != 0) for i in range(100)]
+    t, chance, n, met = calibrate(trials, 0.8, fallback=0.3)
+    assert met and 0.5 <= t < 0.55 and chance >= 0.8 and n > 90
 
 
-def test_tied_q_values_are_admitted_together():
-    # ten trials share the top Q and half of them fail: no threshold can admit only the successes among them
-    trials = [(0.9, i % 2 == 0) for i in range(10)] + [(0.5, True)] * 10
-    t, rate, n = calibrate(trials, 0.8, fallback=0.3)
-    assert (t, n) == (0.5, 20) and rate == pytest.approx(0.75)  # 15 of 20; at 0.9: 5 of 10
+def test_calibration_clips_the_score_and_pools_ties():
+    # Q above 1 is scored 1 by the rule: the threshold is a score in [0, 1]
+    t, chance, n, met = calibrate([(1.7, True)] * 20 + [(0.2, False)] * 20, 0.8, fallback=0.5)
+    assert (t, chance, n, met) == (1.0, 1.0, 20, True)
+    # ten trials share the top score and half of them fail: their pooled chance is 0.5, under 0.8
+    t, chance, n, met = calibrate([(0.9, i % 2 == 0) for i in range(10)] + [(0.5, False)] * 10, 0.8, 0.3)
+    assert not met and t == 1.0 and chance == pytest.approx(0.5)
 
 
-def test_calibration_without_enough_trials_or_success_falls_back_or_takes_the_best_rate():
-    assert calibrate([(0.9, True)] * (MIN_ABOVE - 1), 0.8, fallback=0.7) == (0.7, pytest.approx(np.nan,
-                                                                                                nan_ok=True), 0)
-    # no threshold reaches 0.8: the one with the best rate among those with MIN_ABOVE trials above
-    trials = [(1.0 - i / 100, i % 2 == 0) for i in range(60)]  # every other trial succeeds
-    t, rate, n = calibrate(trials, 0.8, fallback=0.7)
-    assert n >= MIN_ABOVE and rate == pytest.approx(max(np.mean([s for _, s in trials[:k]])
-                                                        for k in range(MIN_ABOVE, 61)))
+def test_calibration_without_enough_trials_falls_back_and_says_so():
+    t, chance, n, met = calibrate([(0.9, True)] * (MIN_ABOVE - 1), 0.8, fallback=0.7)
+    assert (t, n, met) == (0.7, 0, False) and np.isnan(chance)
+    # a high chance on fewer than MIN_ABOVE trials at the top is not enough
+    trials = [(0.99, True)] * (MIN_ABOVE - 1) + [(0.5, i % 2 == 0) for i in range(40)]
+    assert calibrate(trials, 0.8, 0.7)[3] is False
 
 
 def test_the_gate_passes_only_when_greedy_beats_random_beyond_its_interval():
@@ -77,6 +75,10 @@ def test_the_gate_tries_the_greedy_grasp_and_a_random_one_on_the_same_goals(sim)
         del sim.grasp
     assert len(result.greedy) == len(result.random) == 5 == len(proposed)
     assert [q for q, _ in result.greedy] == [c.q for c in proposed]
-    # two trials per goal, neither executed (the scene is restored for the next), both on the same object
+    # two trials per goal, neither executed (the scene is restored for the next), both on the same object, the
+    # random one on a pixel of its mask
     assert len(tried) == 10 and all(kw["execute"] is False for _, kw in tried)
     assert all(tried[2 * i][1]["target"] == tried[2 * i + 1][1]["target"] for i in range(5))
+    for (x, y, _), kw in tried[1::2]:
+        r, c = sim.space.xy_to_pixel(x, y)
+        assert kw["obs"].label[int(r), int(c)] == kw["target"]

@@ -23,6 +23,9 @@ def test_the_stages_split_the_budget_and_alternate():
     assert s.epsilon(0) == 0.5 and s.epsilon(100) == pytest.approx(0.1)
     with pytest.raises(ValueError, match="grasp_fraction"):
         BaselineSettings(grasp_fraction=0.8, push_fraction=0.5).validate()
+    # a goal-agnostic Wang grasping any object would be told that lifting a non-goal object fails
+    with pytest.raises(ValueError, match="wang_relaxed_grasp needs baselines.wang_goal_input"):
+        BaselineSettings(wang_relaxed_grasp=True, wang_goal_input=False).validate()
 
 
 def _weights(net):
@@ -181,8 +184,8 @@ def test_wang_grasps_on_the_goal_mask_as_its_code_unless_relaxed(relaxed):
     # explored, land on the goal; its paper's relaxation (a setting) acts on the peak over all objects
     sim = _FakeSim(grasp_lifts=0)
     torch.manual_seed(0)
-    nets = BaselineNets("wang2022", False, SMALL).eval()
-    s = BaselineSettings(steps=10, wang_relaxed_grasp=relaxed).validate()
+    nets = BaselineNets("wang2022", relaxed, SMALL).eval()  # the relaxation needs the mask-input variant
+    s = BaselineSettings(steps=10, wang_relaxed_grasp=relaxed, wang_goal_input=relaxed).validate()
     t = BaselineTrainer(sim, nets, s, 0.1, 0.12, np.random.default_rng(0), _Labels())
     calls = []
     t.learner.update = lambda kind, samples: calls.append((kind, samples)) or 0.0

@@ -83,6 +83,11 @@ def test_a_row_that_failed_its_learning_gate_is_shown_as_failed_with_its_numbers
     assert "| ours: Wang et al. 2022 (**failed to train**: learning gate) | 50.0 [9, 91] |" in text
     assert "| ours: Wang et al. 2022, no push (**failed to train**: learning gate) |" in text
     assert "| ours: Xu et al. 2021 | 50.0" in text and "| ours: Wang (push) + EPG (grasp) | 50.0" in text
+    rows = [{"config": c, "key": 10, "objects": 10, "removed": 5, "grasps": 6, "successes": 5, "pushes": 1,
+             "fallen": 0, "actions": 7, "end": "cleared"} for c in ("wang2022", "xu2021")]
+    two = table_two({"summary": summarize("clearing", rows)}, [10], registry, frozenset({"wang2022"}))
+    assert "| ours: Wang et al. 2022 (**failed to train**: learning gate) |" in two
+    assert "| ours: Xu et al. 2021 |" in two
     note = _gate_note(gate)
     assert "30 % [22, 40] vs random grasps on the goal's mask 27 % [19, 37]" in note and "FAILED" in note
     assert "passed" in _gate_note({**gate, "gate_passed": True}) and "not run" in _gate_note({})

@@ -28,3 +28,9 @@ def test_a_checkpoint_without_a_threshold_is_named(tmp_path):
     torch.save({"format": "epg.baselines/1", "method": "xu2021"}, path)
     with pytest.raises(ValueError, match=r"old\.pt: the xu2021 checkpoint holds no calibrated grasp threshold"):
         row_threshold({}, find("xu2021"), {"xu2021": str(path)})
+
+
+def test_a_threshold_outside_the_scores_range_is_named(tmp_path):
+    path = BaselineNets("xu2021", True, SMALL).save(tmp_path / "xu.pt", {"threshold": 1.4})
+    with pytest.raises(ValueError, match=r"xu\.pt: the xu2021 checkpoint's grasp threshold 1.4 is outside \[0, 1\]"):
+        row_threshold({}, find("xu2021"), {"xu2021": str(path)})

@@ -102,8 +102,10 @@ def test_criticnet_checkpoint_records_its_crop(tmp_path, small_settings):
 
     critic = build_model("criticnet", small_settings(image_size=32))
     assert critic_crop_px(save_checkpoint(tmp_path / "c.pt", critic, crop_px=24)) == 24
-    with pytest.raises(ValueError, match="crop"):
+    with pytest.raises(ValueError, match="train_critic.crop_px"):
         save_checkpoint(tmp_path / "no_crop.pt", critic)
+    # 0: whole images (the paper profile), recorded as such
+    assert critic_crop_px(save_checkpoint(tmp_path / "whole.pt", critic, crop_px=0)) == 0
     legacy = tmp_path / "legacy.pt"  # a checkpoint written before crops were recorded
     payload = torch.load(tmp_path / "c.pt")
     del payload["crop_px"]
