@@ -71,9 +71,10 @@ class GraspTrials:
 
 def _windows(images: np.ndarray, index: np.ndarray, size: int) -> np.ndarray:
     """(B, size, size) windows of (B, H, W) images, window b centred on pixel index[b, 1:], zeros outside."""
-    half = size // 2
-    padded = np.pad(images, ((0, 0), (half, size - half), (half, size - half)))
-    return np.stack([padded[b, r:r + size, c:c + size] for b, (r, c) in enumerate(index[:, 1:])])
+    from epg.models.inputs import crop_window
+
+    return np.stack([crop_window(img, int(r), int(c), size) for img, (r, c) in zip(images, index[:, 1:],
+                                                                                    strict=True)])
 
 
 def receptive_field_px(settings) -> int:
