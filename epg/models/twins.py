@@ -60,7 +60,10 @@ class CriticNetCNN(_CriticWiring):
 
 
 class PushNetCNN(_PushWiring):
-    """Plain PushNet: U-Net1 -> plain graph attention (``nn.Linear``) -> U-Net2 -> ``(B, n_push, H, W)``."""
+    """Plain PushNet: U-Net1 -> plain graph attention (``nn.Linear``) -> U-Net2 -> ``(B, n_push, H, W)``.
+
+    U-Net2's head has one bias for all push directions (``SharedBiasConv1x1``): with one free bias per direction
+    the twin fitted a constant per direction and ignored the scene (see there)."""
 
     kind = "pushnet"
 
@@ -73,5 +76,5 @@ class PushNetCNN(_PushWiring):
         self.unet1 = UNet(len(PUSH_UNET1_INPUTS), c1, None, k, n)
         self.attention = GraphAttention(nn.Linear(c1[0], g), nn.Linear(c1[0], g), nn.Linear(c1[0], g), g)
         self.unet2 = UNet(c1[0] + g, _channels(settings.push_unet2_widths, settings),
-                          settings.n_push_orientations, k, n)
+                          settings.n_push_orientations, k, n, shared_head_bias=True)
         self.register_buffer("channel_order", torch.arange(settings.n_push_orientations), persistent=False)

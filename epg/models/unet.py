@@ -77,6 +77,24 @@ def twin_channels(n_fields: int, group_order: int, kernel_size: int = 3) -> int:
     return max(1, math.ceil(twin_width_factor(group_order, kernel_size) * n_fields))
 
 
+class SharedBiasConv1x1(nn.Module):
+    """1x1 convolution whose output channels share one bias (the twin PushNet's head).
+
+    With a free bias per channel, a plain net regressing the reward of one push direction per sample can fit a
+    constant per direction and ignore the scene: the default run's twin PushNet did (Q spread within a direction
+    channel 0.007 against 0.096 between the channels' means, one direction chosen on 12 of 12 probe targets). The
+    C6 PushNet cannot: escnn ties each regular field's bias over its six rotations.
+    """
+
+    def __init__(self, c_in: int, c_out: int):
+        super().__init__()
+        self.conv = nn.Conv2d(c_in, c_out, 1, bias=False)
+        self.bias = nn.Parameter(torch.zeros(1))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.conv(x) + self.bias
+
+
 def _check_side(x: torch.Tensor, levels: int) -> None:
     d = 2 ** (levels - 1)
     if x.shape[-1] % d or x.shape[-2] % d:
@@ -143,7 +161,8 @@ class UNet(_UNetWiring):
     """Plain-torch twin of ``EquivariantUNet`` (channels sized by ``twin_channels``)."""
 
     def __init__(self, in_channels: int, channels: Sequence[int], out_channels: int | None = None,
-                 kernel_size: int = 3, convs_per_level: int = 1):
+                 kernel_size: int = 3, convs_per_level: int = 1, shared_head_bias: bool = False):
+        """``shared_head_bias``: the output channels share one bias (``SharedBiasConv1x1``); else one each."""
         super().__init__()
         self.out_channels = out_channels if out_channels is not None else channels[0]
 
@@ -155,4 +174,9 @@ class UNet(_UNetWiring):
                                   for level in range(len(channels))])
         self.dec = nn.ModuleList([block(channels[level + 1] + channels[level], channels[level])
                                   for level in range(len(channels) - 1)])
-        self.head = None if out_channels is None else plain_conv(channels[0], out_channels, 1, relu=False)
+        if out_channels is None:
+            self.head = None
+        elif shared_head_bias:
+            self.head = SharedBiasConv1x1(channels[0], out_channels)
+        else:
+            self.head = plain_conv(channels[0], out_channels, 1, relu=False)

@@ -129,3 +129,24 @@ def test_export_matches_escnn(net, batch):
     exported = export_for_inference(net)
     assert not any("escnn" in type(m).__module__ for m in exported.modules())
     np.testing.assert_allclose(run(exported, *batch), run(net, *batch), rtol=1e-5, atol=1e-6)
+
+
+def test_twin_pushnet_cannot_keep_a_free_constant_per_push_direction(small_settings):
+    """The twin's head shares one bias over its 18 push directions, as escnn ties the C6 net's over each field's
+    rotations: with one bias per direction, Huber regression on one chosen direction per sample fitted a constant
+    per direction and the default run's twin ignored the scene (it pushed one way on 12 of 12 probe targets)."""
+    torch.manual_seed(0)
+    twin = PushNetCNN(small_settings())
+    head = twin.unet2.head
+    biases = [p for name, p in head.named_parameters() if name.endswith("bias")]
+    assert [b.numel() for b in biases] == [1]
+    with torch.no_grad():
+        head.bias.fill_(0.37)
+        out = head(torch.zeros(1, head.conv.in_channels, 5, 5))  # no features: only the bias is left
+    assert out.shape[1] == 18
+    torch.testing.assert_close(out, torch.full_like(out, 0.37))
+    # the Huber gradient of one direction's Q moves the shared bias, so it cannot absorb that direction alone
+    q = twin(torch.rand(1, 1, 16, 16) * 0.05, torch.ones(1, 1, 16, 16), torch.ones(1, 16, 16, dtype=torch.long),
+             torch.tensor([1]))
+    q[0, 7].mean().backward()
+    assert head.bias.grad is not None and head.bias.grad.numel() == 1
