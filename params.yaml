@@ -66,8 +66,9 @@ model:
   push_graph_fields: 8
   graph_edge_threshold_px: 48.0
 train_grasp:
-  epochs: 7
+  epochs: 20
   steps_per_epoch: 120
+  patience: 3
   batch_size: 8
   lr: 0.001
   crop_px: 64
@@ -88,8 +89,9 @@ train_grasp:
   num_workers: 0
   threads: 2
 train_critic:
-  epochs: 12
+  epochs: 20
   steps_per_epoch: 200
+  patience: 3
   batch_size: 16
   lr: 0.001
   crop_px: 48

@@ -138,9 +138,9 @@ def main(argv: list[str] | None = None) -> None:
         "- Our main row uses the simulator's exact masks (the paper's EPG used SAM2 masks); the depth-only row is the "
         "imperfect-mask variant. `push.tau` is our choice (the paper gives no value).",
         f"- Training data: {sm['collect'].get('labels', '?')} grasp labels; GraspNet validation AUC "
-        f"{sm['train_grasp'].get('val_auc', float('nan')):.3f}; CriticNet validation AUC "
-        f"{sm['train_critic'].get('val_auc', float('nan')):.3f}; PushNet {sm['train_push'].get('steps', 0)} "
-        "bandit steps.",
+        f"{sm['train_grasp'].get('val_auc', float('nan')):.3f} ({_budget(sm['train_grasp'])}); CriticNet "
+        f"validation AUC {sm['train_critic'].get('val_auc', float('nan')):.3f} ({_budget(sm['train_critic'])}); "
+        f"PushNet {sm['train_push'].get('steps', 0)} bandit steps.",
         "- Wall time per stage (s): " + ", ".join(f"{s} {w:.0f}" for s, w in walls.items() if w is not None)
         + f"; total {sum(w for w in walls.values() if w is not None) / 60:.1f} min (stage work only).",
         "- All settings: `params.yaml` at that commit; each evaluation's own copy is in "
@@ -233,9 +233,20 @@ def _baseline_notes(rows: dict, row_metrics: dict) -> str:
                  "threshold.")
     lines.append("- Wang (push) + EPG (grasp): Wang's push net as trained above (against its own grasp net), our "
                  "GraspNet and CriticNet, `push.tau`.")
-    lines.append(f"- Non-equivariant: the twins on the same data, steps and settings as EPG (PushNet "
-                 f"{twin.get('steps')} bandit steps in {twin.get('train_wall_s', 0) / 60:.1f} min).")
+    tg, tc = row_metrics.get("twins/train_grasp", {}), row_metrics.get("twins/train_critic", {})
+    lines.append(f"- Non-equivariant: the twins on the same data, budget cap and settings as EPG: GraspNet "
+                 f"{_budget(tg)}, validation AUC {_auc(tg)}; CriticNet {_budget(tc)}, validation AUC {_auc(tc)}; "
+                 f"PushNet {twin.get('steps')} bandit steps in "
+                 f"{twin.get('train_wall_s', 0) / 60:.1f} min.")
     return "\n".join(lines)
+
+
+def _budget(m: dict) -> str:
+    """What a step-1 training used: the epoch kept (early stopping: the best) of those run, its steps, its time."""
+    if "epoch_kept" not in m:
+        return "budget not recorded"
+    return (f"epoch {m['epoch_kept']} of {m['epochs_done']} run kept, {m['steps_kept']} of {m['steps_done']} steps, "
+            f"{m.get('train_wall_s', 0) / 60:.1f} min")
 
 
 def _warm_start_note(m: dict) -> str:
@@ -271,6 +282,10 @@ def failed_rows(registry: dict, row_metrics: dict) -> set[str]:
     """Rows whose grasp module is a baseline that failed its learning gate (shown as failed to train)."""
     failed = {m for m in ("xu2021", "wang2022") if row_metrics.get(f"baselines/{m}", {}).get("gate_passed") is False}
     return {name for name, row in registry.items() if name in failed or row.threshold_net in failed}
+
+
+def _auc(m: dict) -> str:
+    return "-" if m.get("val_auc") is None else f"{m['val_auc']:.3f}"
 
 
 def _rate(v) -> str:

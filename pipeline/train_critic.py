@@ -35,8 +35,9 @@ def main(argv: list[str] | None = None) -> None:
                       ("val_mse", "val_accuracy", "val_auc", "val_ece", "val_positive_rate")) as t:
         t.metrics["crop_px"] = ts.crop_px
         reports = Path(args.reports)
-        write_json(reports / "calibration.json", t.module.calibration_table)
-        plot_reliability(t.module.calibration_table, reports / "calibration.png",
+        table = t.module.calibration_tables[t.kept]  # the epoch whose net the checkpoint holds
+        write_json(reports / "calibration.json", table)
+        plot_reliability(table, reports / "calibration.png",
                          f"{type(t.module.net).__name__}: held-out grasps")
 
 

@@ -17,6 +17,7 @@ class Trained:
     module: object
     run: object
     metrics: dict
+    kept: int  # the index in ``module.history`` of the epoch whose net the checkpoint holds
 
 
 @contextlib.contextmanager
@@ -35,10 +36,13 @@ def training_run(stage: str, args, params: dict, settings: dict, train_settings,
         module = make_module()
         result = fit(module, data, train_settings, model_settings, Path(args.out), reports / "curve.csv",
                      run.info.run_id if run else None)
-        last = result["history"][-1]
-        metrics = {k: last[k] for k in metric_keys}
+        # the epoch whose net the checkpoint holds: the last, or with early stopping the best
+        index = result["best"] if result["best"] is not None else len(result["history"]) - 1
+        kept = result["history"][index]
+        metrics = {k: kept[k] for k in metric_keys}
         metrics.update(train_wall_s=result["wall_s"], epochs_done=len(result["history"]),
+                       epoch_kept=kept["epoch"] + 1, steps_kept=kept["step"], steps_done=result["history"][-1]["step"],
                        stopped_on_nan=result["stopped_on_nan"])
-        trained = Trained(module, run, metrics)
+        trained = Trained(module, run, metrics, index)
         yield trained
         finish(stage, run, trained.metrics, reports, settings, artifacts=(args.out,))

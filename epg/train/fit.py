@@ -26,23 +26,38 @@ def is_rank_zero() -> bool:
 
 
 class LastGoodCheckpoint(L.Callback):
-    """After every validation with finite metrics, overwrite ``path`` with the net's weights."""
+    """After every validation with finite metrics, overwrite ``path`` with the net's weights.
 
-    def __init__(self, path: Path, settings, crop_px: int | None = None):
+    With ``patience`` > 0 (early stopping), only a validation whose loss (``module.val_loss_key``) is the lowest so
+    far writes the checkpoint, and training stops after ``patience`` validations in a row without one: the
+    checkpoint is then the best epoch's net. ``best`` is the index in ``module.history`` of the epoch kept."""
+
+    def __init__(self, path: Path, settings, crop_px: int | None = None, patience: int = 0):
         self.path, self.settings, self.crop_px, self.saved = Path(path), settings, crop_px, 0
+        self.patience, self.best, self.best_loss, self.waited = patience, None, math.inf, 0
 
     def on_validation_end(self, trainer, module) -> None:
-        if trainer.sanity_checking or module.nan_stop or not module.history or trainer.global_rank != 0:
+        if trainer.sanity_checking or module.nan_stop or not module.history:
             return
-        if not all(math.isfinite(v) for k, v in module.history[-1].items() if k.startswith("val_") and k != "val_auc"):
+        last = module.history[-1]
+        if not all(math.isfinite(v) for k, v in last.items() if k.startswith("val_") and k != "val_auc"):
             return
-        save_checkpoint(self.path, module.net, self.settings, self.crop_px)
-        self.saved += 1
+        loss = last[module.val_loss_key]
+        if self.patience and loss >= self.best_loss:
+            self.waited += 1
+            if self.waited >= self.patience:  # every rank sees the same validation, so every rank stops
+                trainer.should_stop = True
+            return
+        self.best, self.best_loss, self.waited = len(module.history) - 1, loss, 0
+        if trainer.global_rank == 0:
+            save_checkpoint(self.path, module.net, self.settings, self.crop_px)
+            self.saved += 1
 
 
 def fit(module, data: L.LightningDataModule, settings, model_settings, checkpoint: Path, curve_csv: Path,
         mlflow_run_id: str | None) -> dict:
-    """Train; returns {"history": [...], "wall_s": ..., "stopped_on_nan": bool}."""
+    """Train; returns {"history": [...], "best": index of the epoch whose net was written, "wall_s": ...,
+    "stopped_on_nan": bool}."""
     torch.set_num_threads(settings.threads)
     seed_everything(settings.seed)
     logger = False
@@ -54,7 +69,7 @@ def fit(module, data: L.LightningDataModule, settings, model_settings, checkpoin
         logger = MLFlowLogger(experiment_name=EXPERIMENT, tracking_uri=tracking_uri(), run_id=mlflow_run_id)
     # CriticNet's input is a crop: its checkpoint records the side, for whoever scores with it
     saver = LastGoodCheckpoint(checkpoint, model_settings, settings.crop_px if module.net.kind == "criticnet"
-                               else None)
+                               else None, settings.patience)
     # the tqdm bar (not rich's) also shows progress when the output goes to a log file
     bar = TQDMProgressBar(refresh_rate=10)
     device = resolve_device(settings.accelerator)
@@ -78,4 +93,4 @@ def fit(module, data: L.LightningDataModule, settings, model_settings, checkpoin
         w.writerows(module.history)
     plot_curves(curve_csv, curve_csv.with_suffix(".png"), f"{type(module.net).__name__} ({checkpoint.name})",
                 module.val_loss_key)
-    return {"history": module.history, "wall_s": wall, "stopped_on_nan": module.nan_stop}
+    return {"history": module.history, "best": saver.best, "wall_s": wall, "stopped_on_nan": module.nan_stop}

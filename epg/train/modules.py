@@ -19,6 +19,7 @@ class _StepOne(L.LightningModule):
         self.nan_stop = False
         self.history: list[dict] = []
         self._val_scores, self._val_labels, self._train_losses = [], [], []
+        self.calibration_tables: list = []  # one per entry of ``history``
 
     def configure_optimizers(self):
         return torch.optim.Adam(self.net.parameters(), lr=self.lr, weight_decay=self.weight_decay)
@@ -63,7 +64,7 @@ class _StepOne(L.LightningModule):
         if not self.trainer.sanity_checking:
             self.history.append({"epoch": int(self.current_epoch), "step": int(self.global_step), "train_loss": train,
                                  **metrics})
-            self.calibration_table = table
+            self.calibration_tables.append(table)
 
 
 class GraspNetModule(_StepOne):

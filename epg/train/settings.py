@@ -13,10 +13,15 @@ class TrainSettings:
     """What both trainings read; its defaults are GraspNet's (GraspTrainSettings), CriticTrainSettings changes a
     few. Code that takes either section's settings type-hints this class."""
 
-    epochs: int = 7  # validation AUC levels off at ~840 steps (0.938) and validation BCE rises after it
-    """Passes of ``steps_per_epoch`` batches (paper: 30 epochs GraspNet, 15 CriticNet over the full 3.6M labels)."""
+    epochs: int = 20  # the budget cap: early stopping ends it (EPG's validation BCE rose after ~840 steps, 7 epochs)
+    """Passes of ``steps_per_epoch`` batches (paper: 30 epochs GraspNet, 15 CriticNet over the full 3.6M labels);
+    with ``patience`` > 0 the most it may train."""
     steps_per_epoch: int = 120  # every epoch draws 960 fresh crops (no repeats until all ~64k grasps are used)
     """Batches per epoch; 0 = one pass over the training set."""
+    patience: int = 3
+    """Early stopping: stop after this many epochs in a row without a lower validation loss (BCE for GraspNet,
+    MSE for CriticNet) and keep the best epoch's net; ``epochs`` is then the budget cap. 0 = train all ``epochs``
+    and keep the last (the step-matched comparison of EPG and its twins)."""
     batch_size: int = 8
     lr: float = 1e-3
     crop_px: int = 64
@@ -54,8 +59,9 @@ class TrainSettings:
         for name in ("epochs", "batch_size", "max_labels_per_crop", "threads"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1 (got {getattr(self, name)})")
-        if self.steps_per_epoch < 0 or self.crop_px < 0 or self.num_workers < 0 or self.closed_loop_scenes < 0:
-            raise ValueError("steps_per_epoch, crop_px, num_workers and closed_loop_scenes must be >= 0")
+        if self.steps_per_epoch < 0 or self.crop_px < 0 or self.num_workers < 0 or self.closed_loop_scenes < 0 \
+                or self.patience < 0:
+            raise ValueError("steps_per_epoch, crop_px, num_workers, closed_loop_scenes and patience must be >= 0")
         if not 0.0 < self.val_fraction < 1.0:
             raise ValueError(f"val_fraction must be in (0, 1) (got {self.val_fraction})")
         from epg.devices import ACCELERATORS
@@ -82,7 +88,7 @@ class GraspTrainSettings(TrainSettings):
 class CriticTrainSettings(TrainSettings):
     """params.yaml ``train_critic``: CriticNet's training (MSE, eq. 2)."""
 
-    epochs: int = 12  # validation AUC still creeps up at 2,400 steps (0.946); each epoch takes ~17 s
+    epochs: int = 20  # the budget cap (EPG's validation AUC still crept up at 12 epochs, 2,400 steps); ~17 s each
     steps_per_epoch: int = 200  # 3,200 fresh grasps per epoch
     batch_size: int = 16
     crop_px: int = 48

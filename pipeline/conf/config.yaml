@@ -65,8 +65,10 @@ model:                     # the nets' image size is sim.image_size, not a key o
   graph_edge_threshold_px: 48.0
 
 train_grasp:
-  epochs: 7                # validation AUC levels off at ~840 steps (0.938) and validation BCE rises after it
+  epochs: 20               # the budget cap: early stopping ends it (EPG's validation BCE rose after ~840 steps, 7
+                           # epochs)
   steps_per_epoch: 120     # every epoch draws 960 fresh crops (no repeats until all ~64k grasps are used)
+  patience: 3
   batch_size: 8
   lr: 0.001
   crop_px: 64
@@ -85,8 +87,9 @@ train_grasp:
   threads: 2
 
 train_critic:
-  epochs: 12               # validation AUC still creeps up at 2,400 steps (0.946); each epoch takes ~17 s
+  epochs: 20               # the budget cap (EPG's validation AUC still crept up at 12 epochs, 2,400 steps); ~17 s each
   steps_per_epoch: 200     # 3,200 fresh grasps per epoch
+  patience: 3
   batch_size: 16
   lr: 0.001
   crop_px: 48

@@ -53,3 +53,43 @@ def test_graspnet_learns_the_synthetic_task(synthetic_store, tmp_path):
     result = fit(module, GraspDataModule(synthetic_store, ts, "grasp", False), ts, TINY, tmp_path / "g.pt",
                  tmp_path / "c.csv", None)
     assert result["history"][-1]["val_auc"] > 0.8  # on held-out scenes: success iff the grasp is on the object
+
+
+class _ScriptedValidation(GraspNetModule):
+    """Validation losses from a script (and a copy of the weights at each validation), to test early stopping."""
+
+    script = (0.9, 0.5, 0.6, 0.55, 0.4, 0.3)
+
+    def on_validation_epoch_end(self) -> None:
+        super().on_validation_epoch_end()
+        if self.trainer.sanity_checking:
+            return
+        self.history[-1]["val_bce"] = self.script[len(self.history) - 1]
+        self.weights = getattr(self, "weights", []) + [{k: v.clone() for k, v in self.net.state_dict().items()}]
+
+
+def test_early_stopping_stops_after_patience_epochs_and_keeps_the_best_net(synthetic_store, tmp_path):
+    """patience 2: the loss is lowest at epoch 2 (0.5) and not lower at epochs 3-4, so training stops after
+    epoch 4 of the cap of 6 and the checkpoint holds epoch 2's net, not the last one."""
+    ts = TrainSettings(epochs=6, steps_per_epoch=3, batch_size=2, crop_px=16, val_fraction=0.3, threads=1, lr=3e-2,
+                       patience=2)
+    module = _ScriptedValidation(build_graspnet(TINY), ts.lr, ts.weight_decay)
+    ckpt = tmp_path / "g.pt"
+    result = fit(module, GraspDataModule(synthetic_store, ts, "grasp", False), ts, TINY, ckpt, tmp_path / "c.csv",
+                 None)
+    assert len(result["history"]) == 4 and result["best"] == 1
+    net, _ = load_checkpoint(ckpt)
+    saved = net.state_dict()
+    for k, v in module.weights[1].items():
+        if k in saved:
+            torch.testing.assert_close(saved[k], v)
+    assert any(not torch.equal(saved[k], v) for k, v in module.weights[-1].items() if k in saved)
+
+
+def test_without_patience_every_epoch_runs_and_the_last_net_is_kept(synthetic_store, tmp_path):
+    ts = TrainSettings(epochs=4, steps_per_epoch=3, batch_size=2, crop_px=16, val_fraction=0.3, threads=1, lr=3e-2,
+                       patience=0)
+    module = _ScriptedValidation(build_graspnet(TINY), ts.lr, ts.weight_decay)
+    result = fit(module, GraspDataModule(synthetic_store, ts, "grasp", False), ts, TINY, tmp_path / "g.pt",
+                 tmp_path / "c.csv", None)
+    assert len(result["history"]) == 4 and result["best"] == 3

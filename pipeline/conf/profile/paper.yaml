@@ -8,6 +8,7 @@ collect:
   rgb: true
 train_grasp:
   epochs: 30             # paper: 30 epochs over the whole store
+  patience: 0            # and no early stopping
   steps_per_epoch: 0     # 0 = one pass over the training data per epoch, a fresh permutation each time
   batch_size: 32
   crop_px: 0
@@ -16,6 +17,7 @@ train_grasp:
   threads: 16
 train_critic:
   epochs: 15             # paper: 15 epochs
+  patience: 0
   steps_per_epoch: 0
   batch_size: 128
   crop_px: 0
