@@ -242,11 +242,19 @@ def _baseline_notes(rows: dict, row_metrics: dict) -> str:
 
 
 def _budget(m: dict) -> str:
-    """What a step-1 training used: the epoch kept (early stopping: the best) of those run, its steps, its time."""
+    """What a step-1 training used: the epoch kept (early stopping: the best; counted from 1, ``curve.csv`` counts
+    from 0), whether validation levelled off before the cap, and the training's time."""
     if "epoch_kept" not in m:
         return "budget not recorded"
-    return (f"epoch {m['epoch_kept']} of {m['epochs_done']} run kept, {m['steps_kept']} of {m['steps_done']} steps, "
-            f"{m.get('train_wall_s', 0) / 60:.1f} min")
+    if m.get("stopped_early"):
+        ended = f"stopped early after {m['epochs_done']} of at most {m['epochs_cap']} epochs"
+    elif m.get("patience"):
+        ended = (f"ran the whole cap of {m['epochs_done']} epochs (validation still improving within the last "
+                 f"{m['patience']})")
+    else:
+        ended = f"ran all {m['epochs_done']} epochs (no early stopping)"
+    return (f"kept epoch {m['epoch_kept']} ({m['steps_kept']} of {m['steps_done']} steps), {ended}, "
+            f"{m.get('train_wall_s', 0) / 60:.1f} min of training")
 
 
 def _warm_start_note(m: dict) -> str:

@@ -42,6 +42,8 @@ def training_run(stage: str, args, params: dict, settings: dict, train_settings,
         metrics = {k: kept[k] for k in metric_keys}
         metrics.update(train_wall_s=result["wall_s"], epochs_done=len(result["history"]),
                        epoch_kept=kept["epoch"] + 1, steps_kept=kept["step"], steps_done=result["history"][-1]["step"],
+                       epochs_cap=train_settings.epochs, patience=train_settings.patience,
+                       stopped_early=bool(train_settings.patience and len(result["history"]) < train_settings.epochs),
                        stopped_on_nan=result["stopped_on_nan"])
         trained = Trained(module, run, metrics, index)
         yield trained

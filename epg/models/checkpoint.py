@@ -80,7 +80,11 @@ def load_checkpoint(path: str | Path, train: bool = False, map_location: str | t
     model = build_model(payload["kind"], settings)
     if type(model).__name__ != payload["class"]:
         raise ValueError(f"{path} holds a {payload['class']}, its settings build a {type(model).__name__}")
-    load_weights(model, payload["state_dict"])
+    try:
+        load_weights(model, payload["state_dict"])
+    except RuntimeError as e:  # e.g. a twin PushNet written before its head shared one bias over the directions
+        raise ValueError(f"{path}: its weights do not fit today's {type(model).__name__} (written by an older "
+                         f"version of the net; rerun the stage that trains it, `dvc repro`): {e}") from e
     return model.train(train), settings
 
 

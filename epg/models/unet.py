@@ -83,7 +83,8 @@ class SharedBiasConv1x1(nn.Module):
     With a free bias per channel, a plain net regressing the reward of one push direction per sample can fit a
     constant per direction and ignore the scene: the default run's twin PushNet did (Q spread within a direction
     channel 0.007 against 0.096 between the channels' means, one direction chosen on 12 of 12 probe targets). The
-    C6 PushNet cannot: escnn ties each regular field's bias over its six rotations.
+    C6 PushNet cannot: escnn ties each regular field's bias over its six rotations (3 biases for 18 directions);
+    one bias here is stricter still. The weights can still turn constant features into offsets per direction.
     """
 
     def __init__(self, c_in: int, c_out: int):

@@ -30,7 +30,10 @@ class LastGoodCheckpoint(L.Callback):
 
     With ``patience`` > 0 (early stopping), only a validation whose loss (``module.val_loss_key``) is the lowest so
     far writes the checkpoint, and training stops after ``patience`` validations in a row without one: the
-    checkpoint is then the best epoch's net. ``best`` is the index in ``module.history`` of the epoch kept."""
+    checkpoint is then the best epoch's net. ``best`` is the index in ``module.history`` of the epoch kept. A
+    validation with a non-finite loss counts as one without improvement. Under DDP every rank decides on rank 0's
+    loss (broadcast), so that all ranks stop at the same epoch: a rank that stopped alone would leave the others
+    waiting in their next gradient all-reduce."""
 
     def __init__(self, path: Path, settings, crop_px: int | None = None, patience: int = 0):
         self.path, self.settings, self.crop_px, self.saved = Path(path), settings, crop_px, 0
@@ -40,12 +43,11 @@ class LastGoodCheckpoint(L.Callback):
         if trainer.sanity_checking or module.nan_stop or not module.history:
             return
         last = module.history[-1]
-        if not all(math.isfinite(v) for k, v in last.items() if k.startswith("val_") and k != "val_auc"):
-            return
-        loss = last[module.val_loss_key]
-        if self.patience and loss >= self.best_loss:
+        finite = all(math.isfinite(v) for k, v in last.items() if k.startswith("val_") and k != "val_auc")
+        loss = float(trainer.strategy.broadcast(last[module.val_loss_key] if finite else math.inf, src=0))
+        if not math.isfinite(loss) or (self.patience and loss >= self.best_loss):
             self.waited += 1
-            if self.waited >= self.patience:  # every rank sees the same validation, so every rank stops
+            if self.patience and self.waited >= self.patience:
                 trainer.should_stop = True
             return
         self.best, self.best_loss, self.waited = len(module.history) - 1, loss, 0

@@ -86,8 +86,8 @@ class GraspNetModule(_StepOne):
     def validation_step(self, batch, batch_idx):
         height, index, target, valid = batch
         p = torch.sigmoid(self._gather(self.net(height), index))
-        self._val_scores.append(p[valid].detach().numpy())
-        self._val_labels.append(target[valid].numpy())
+        self._val_scores.append(p[valid].detach().cpu().numpy())
+        self._val_labels.append(target[valid].cpu().numpy())
 
 
 class CriticNetModule(_StepOne):
@@ -102,5 +102,5 @@ class CriticNetModule(_StepOne):
 
     def validation_step(self, batch, batch_idx):
         maps, y = batch
-        self._val_scores.append(torch.sigmoid(self.net(maps)).detach().numpy())
-        self._val_labels.append(y.numpy())
+        self._val_scores.append(torch.sigmoid(self.net(maps)).detach().cpu().numpy())
+        self._val_labels.append(y.cpu().numpy())

@@ -18,7 +18,7 @@ class TrainSettings:
     with ``patience`` > 0 the most it may train."""
     steps_per_epoch: int = 120  # every epoch draws 960 fresh crops (no repeats until all ~64k grasps are used)
     """Batches per epoch; 0 = one pass over the training set."""
-    patience: int = 3
+    patience: int = 3  # early stopping; 0: every epoch (step-matched)
     """Early stopping: stop after this many epochs in a row without a lower validation loss (BCE for GraspNet,
     MSE for CriticNet) and keep the best epoch's net; ``epochs`` is then the budget cap. 0 = train all ``epochs``
     and keep the last (the step-matched comparison of EPG and its twins)."""

@@ -68,7 +68,7 @@ train_grasp:
   epochs: 20               # the budget cap: early stopping ends it (EPG's validation BCE rose after ~840 steps, 7
                            # epochs)
   steps_per_epoch: 120     # every epoch draws 960 fresh crops (no repeats until all ~64k grasps are used)
-  patience: 3
+  patience: 3              # early stopping; 0: every epoch (step-matched)
   batch_size: 8
   lr: 0.001
   crop_px: 64
@@ -89,7 +89,7 @@ train_grasp:
 train_critic:
   epochs: 20               # the budget cap (EPG's validation AUC still crept up at 12 epochs, 2,400 steps); ~17 s each
   steps_per_epoch: 200     # 3,200 fresh grasps per epoch
-  patience: 3
+  patience: 3              # early stopping; 0: every epoch (step-matched)
   batch_size: 16
   lr: 0.001
   crop_px: 48

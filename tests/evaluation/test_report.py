@@ -91,3 +91,16 @@ def test_a_row_that_failed_its_learning_gate_is_shown_as_failed_with_its_numbers
     note = _gate_note(gate)
     assert "30 % [22, 40] vs random grasps on the goal's mask 27 % [19, 37]" in note and "FAILED" in note
     assert "passed" in _gate_note({**gate, "gate_passed": True}) and "not run" in _gate_note({})
+
+
+def test_the_report_says_how_each_step1_net_ended_its_training():
+    from pipeline.report import _budget
+
+    base = {"epoch_kept": 5, "steps_kept": 600, "steps_done": 960, "epochs_done": 8, "epochs_cap": 20,
+            "train_wall_s": 180.0}
+    assert _budget({**base, "stopped_early": True, "patience": 3}) == (
+        "kept epoch 5 (600 of 960 steps), stopped early after 8 of at most 20 epochs, 3.0 min of training")
+    full = {**base, "epochs_done": 20, "steps_done": 2400, "epoch_kept": 19, "stopped_early": False, "patience": 3}
+    assert "ran the whole cap of 20 epochs (validation still improving within the last 3)" in _budget(full)
+    assert "ran all 8 epochs (no early stopping)" in _budget({**base, "stopped_early": False, "patience": 0})
+    assert _budget({}) == "budget not recorded"

@@ -115,3 +115,16 @@ def test_criticnet_checkpoint_records_its_crop(tmp_path, small_settings):
     graspnet = save_checkpoint(tmp_path / "g.pt", build_model("graspnet", small_settings(image_size=32)))
     with pytest.raises(ValueError, match="not a CriticNet"):
         critic_crop_px(graspnet)
+
+
+def test_a_checkpoint_of_an_older_net_names_its_file(tmp_path, small_settings):
+    """Weights that do not fit today's net (e.g. a twin PushNet from before its shared-bias head) give an error that
+    names the file and the stage to rerun, not PyTorch's raw missing/unexpected-keys message."""
+    twin = build_model("pushnet", small_settings(image_size=32, equivariant=False))
+    path = save_checkpoint(tmp_path / "old_twin.pt", twin)
+    payload = torch.load(path)
+    sd = payload["state_dict"]
+    sd["unet2.head.weight"], sd["unet2.head.bias"] = sd.pop("unet2.head.conv.weight"), torch.zeros(18)  # old layout
+    torch.save(payload, path)
+    with pytest.raises(ValueError, match="old_twin.pt: its weights do not fit today's PushNetCNN"):
+        load_checkpoint(path)

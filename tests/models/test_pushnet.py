@@ -132,9 +132,11 @@ def test_export_matches_escnn(net, batch):
 
 
 def test_twin_pushnet_cannot_keep_a_free_constant_per_push_direction(small_settings):
-    """The twin's head shares one bias over its 18 push directions, as escnn ties the C6 net's over each field's
-    rotations: with one bias per direction, Huber regression on one chosen direction per sample fitted a constant
-    per direction and the default run's twin ignored the scene (it pushed one way on 12 of 12 probe targets)."""
+    """The twin's head shares one bias over its 18 push directions (escnn ties the C6 net's over each field's six
+    rotations: 3 biases): with one bias per direction, Huber regression on one chosen direction per sample fitted
+    a constant per direction and the default run's twin ignored the scene (it pushed one way on 12 of 12 probe
+    targets). A structural test: the net can still make constant features into per-direction offsets through its
+    weights; whether the twin learns is measured by train_push's push-gain check and ``epg.bench.push_maps``."""
     torch.manual_seed(0)
     twin = PushNetCNN(small_settings())
     head = twin.unet2.head
@@ -145,8 +147,3 @@ def test_twin_pushnet_cannot_keep_a_free_constant_per_push_direction(small_setti
         out = head(torch.zeros(1, head.conv.in_channels, 5, 5))  # no features: only the bias is left
     assert out.shape[1] == 18
     torch.testing.assert_close(out, torch.full_like(out, 0.37))
-    # the Huber gradient of one direction's Q moves the shared bias, so it cannot absorb that direction alone
-    q = twin(torch.rand(1, 1, 16, 16) * 0.05, torch.ones(1, 1, 16, 16), torch.ones(1, 16, 16, dtype=torch.long),
-             torch.tensor([1]))
-    q[0, 7].mean().backward()
-    assert head.bias.grad is not None and head.bias.grad.numel() == 1
