@@ -85,6 +85,7 @@ train_grasp:
   weight_decay: 1.0e-05
   max_labels_per_crop: 256
   val_fraction: 0.1
+  train_labels: 0
   augment: null
   num_workers: 0
   threads: 2
@@ -108,6 +109,7 @@ train_critic:
   weight_decay: 1.0e-05
   max_labels_per_crop: 256
   val_fraction: 0.1
+  train_labels: 0
   augment: null
   num_workers: 0
   threads: 2

@@ -34,6 +34,7 @@ def main(argv: list[str] | None = None) -> None:
     with training_run("train_grasp", args, params, settings, ts, ms,
                       lambda: GraspNetModule(build_graspnet(ms), ts.lr, ts.weight_decay), data,
                       ("val_bce", "val_accuracy", "val_auc", "val_ece")) as t:
+        t.metrics["train_labels"] = int(len(data.arrays.grasps_of("train")))  # the study's x axis
         if ts.closed_loop_scenes:
             net, _ = load_checkpoint(args.out)
             net = net.to(resolve_device(ts.accelerator))

@@ -31,6 +31,8 @@ def training_run(stage: str, args, params: dict, settings: dict, train_settings,
 
     reports = Path(args.reports)
     tags = {"profile": str(params.get("profile", "default"))}
+    if getattr(train_settings, "train_labels", 0):  # the sample-efficiency study's runs, by size
+        tags["train_labels"] = str(train_settings.train_labels)
     with tracked(stage, settings, not args.no_mlflow and is_rank_zero(), tags) as run:
         seed_everything(train_settings.seed)  # before the net is built: its initial weights are seeded too
         module = make_module()

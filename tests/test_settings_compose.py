@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from epg.methods.epg import STUDY_LABELS
 from epg.tools.compose import compose
 from pipeline.params import load_params, model_settings, section
 
@@ -118,6 +119,7 @@ EVALUATE = {"evaluate_goal"} | GOAL_ROWS | CLEARING | CONSTRAINED
 BASELINES = {"train_baseline_xu2021", "train_baseline_wang2022"}
 TWINS = {"train_grasp_twin", "train_critic_twin", "train_push_twin"}
 BANDITS = {"train_push", "train_push_twin", "train_push_wang_grasp"}
+STUDY = {f"study_grasp_{net}_{n}" for net in ("c6", "twin") for n in STUDY_LABELS}  # GraspNet's sample-efficiency
 
 
 def _param_changes(repo: Path) -> dict:
@@ -140,11 +142,11 @@ def keys_repo(tmp_path_factory):
 
 
 @pytest.mark.parametrize("key, reruns", [(("train_critic", "lr"), {"train_critic", "train_critic_twin"}),
-                                         (("train_grasp", "epochs"), {"train_grasp", "train_grasp_twin"}),
+                                         (("train_grasp", "epochs"), {"train_grasp", "train_grasp_twin"} | STUDY),
                                          (("model", "equivariant"), {"train_grasp", "train_critic"} | TWINS
-                                          | BANDITS),
+                                          | BANDITS | STUDY),
                                          (("sim", "image_size"), {"collect", "train_grasp", "train_critic"} | TWINS
-                                          | BANDITS | BASELINES | EVALUATE),
+                                          | BANDITS | BASELINES | EVALUATE | STUDY),
                                          (("push", "max"), BANDITS | EVALUATE),
                                          (("push", "tau"), EVALUATE),
                                          (("push", "twin_rotations"), BANDITS),

@@ -16,8 +16,9 @@ CLOSED_LOOP_SEED = 424242  # test scenes never coincide with collection scenes (
 
 
 def closed_loop_grasp_success(graspnet: torch.nn.Module, sim_settings: SimSettings, counts, scenes: int,
-                              seed: int = CLOSED_LOOP_SEED) -> dict[str, float]:
-    """{"gsr_<n>": success rate on n-object scenes, ..., "gsr": over all} for top-1 grasps on test objects."""
+                              seed: int = CLOSED_LOOP_SEED) -> dict[str, float | int]:
+    """{"gsr_<n>": success rate on n-object scenes, ..., "gsr": over all, "grasps" and "successes": its counts}
+    for top-1 grasps on test objects."""
     was_training = graspnet.training
     graspnet.eval()
     out, total, hits = {}, 0, 0
@@ -40,5 +41,6 @@ def closed_loop_grasp_success(graspnet: torch.nn.Module, sim_settings: SimSettin
             out[f"gsr_{n}"] = h / max(t, 1)
             total, hits = total + t, hits + h
     out["gsr"] = hits / max(total, 1)
+    out["grasps"], out["successes"] = total, hits
     graspnet.train(was_training)
     return out

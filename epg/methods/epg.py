@@ -60,6 +60,28 @@ def _push(name: str, folder: str, reports: str, wrapper: tuple[str, ...] = (), c
                  comment=comment)
 
 
+STUDY_LABELS = (1000, 3000, 10000, 30000)
+"""The sample-efficiency study's training sizes (labelled grasps), beside the full store (``train_grasp`` and
+``train_grasp_twin``). Stage names carry the sizes, so they are the same in every profile (the paper profile's
+full store is its largest point)."""
+
+
+def study_stages() -> list[Stage]:
+    """GraspNet, equivariant and twin, on a fixed random subset of ``n`` training labels for each ``n`` of
+    ``STUDY_LABELS``: ``train_grasp`` with ``train_grasp.train_labels=n`` (early stopping as usual; the same
+    validation scenes and closed-loop check)."""
+    out = []
+    for n in STUDY_LABELS:
+        for tag, method, extra in (("c6", "epg", ()), ("twin", "epg_non_equi", ("--set", "model.equivariant=false"))):
+            folder, reports = f"data/models/study/{tag}_{n}", f"reports/study/{tag}_{n}"
+            wrapper = ("pipeline.variant", "--method", method, "--set", f"train_grasp.train_labels={n}", *extra,
+                       "--")
+            out.append(_step1(f"study_grasp_{tag}_{n}", "pipeline.train_grasp", folder, reports,
+                              ("sim", "model", "train_grasp"), (), wrapper,
+                              f"sample-efficiency study: GraspNet ({tag}) on {n} labels"))
+    return out
+
+
 _TWIN = "Table I's non-equivariant row: {} with model.equivariant=false"
 STAGES = [
     Stage("collect", "pipeline.collect", ("--out", "data/grasps.zarr", "--report", "reports/collect"),
@@ -79,4 +101,5 @@ STAGES = [
            _TWIN.format("train_critic")),
     _push("train_push_twin", "data/models/twins", "reports/twins/train_push", VARIANT_TWIN,
           _TWIN.format("train_push")),
+    *study_stages(),
 ]

@@ -49,6 +49,10 @@ plots:
       x: step
       y:
         reports/train_push/curve.csv: [reward, success_after, push_loss, critic_mse]
+  - "Sample efficiency: GraspNet against its training labels":
+      x: labels
+      y:
+        reports/figures/sample_efficiency.csv: [c6_auc, twin_auc, c6_gsr, twin_gsr]
   - Baselines' training (goal grasp success, reward):
       x: step
       y:

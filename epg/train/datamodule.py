@@ -26,7 +26,7 @@ class GraspDataModule(L.LightningDataModule):
         if kind not in ("grasp", "critic"):
             raise ValueError(f"kind must be 'grasp' or 'critic', got {kind!r}")
         self.s, self.kind, self.augment = settings, kind, augment
-        self.arrays = StoreArrays(store, settings.val_fraction, settings.seed)
+        self.arrays = StoreArrays(store, settings.val_fraction, settings.seed, settings.train_labels)
         s = settings
         if kind == "grasp":
             self.train_ds = GraspCropDataset(self.arrays, "train", s.crop_px, s.max_labels_per_crop, augment, s.seed)

@@ -23,8 +23,11 @@ from epg.train.sampling import split_key
 class StoreArrays:
     """The arrays a training process needs, read once from the store; ``split`` selects scenes."""
 
-    def __init__(self, path: str | Path, val_fraction: float, seed: int):
-        self.path, self.val_fraction, self.seed = str(path), val_fraction, seed
+    def __init__(self, path: str | Path, val_fraction: float, seed: int, train_labels: int = 0):
+        """``train_labels`` > 0: the training split is a fixed random subset of that many of its labelled grasps
+        (seeded by ``seed``; the only labels training sees, inside crops too; all of them where the split holds
+        fewer); validation is unchanged."""
+        self.path, self.val_fraction, self.seed, self.train_labels = str(path), val_fraction, seed, train_labels
         self._loaded = False
         store = GraspStore(self.path)  # validates now, in the parent, so errors surface before training
         self.image_size = store.image_size
@@ -59,7 +62,12 @@ class StoreArrays:
     def grasps_of(self, split: str) -> np.ndarray:
         self.load()
         val = np.isin(self.obs_scene[self.g_obs], self.val_scenes())
-        return np.nonzero(val if split == "val" else ~val)[0]
+        ids = np.nonzero(val if split == "val" else ~val)[0]
+        if split == "train" and 0 < self.train_labels < len(ids):
+            # a store smaller than the size asked for (the smoke profile's) trains on all of it: the study's point
+            # is then the full store's, and its metrics say how many labels it had (``train_labels``)
+            ids = np.sort(np.random.default_rng([self.seed, 104729]).choice(ids, self.train_labels, replace=False))
+        return ids
 
     def obs_of(self, split: str) -> np.ndarray:
         self.load()
@@ -94,7 +102,8 @@ class GraspCropDataset(Dataset):
         if self._by_obs is None:
             a = self.a.load()
             self._grasps, self._obs = self.a.grasps_of(self.split), self.a.obs_of(self.split)
-            order = np.argsort(a.g_obs, kind="stable")
+            # each observation's labels: only the split's (with ``train_labels``, only the kept subset's)
+            order = self._grasps[np.argsort(a.g_obs[self._grasps], kind="stable")]
             self._by_obs = np.split(order, np.searchsorted(a.g_obs[order], np.arange(1, len(a.height))))
         return self._grasps, self._obs
 

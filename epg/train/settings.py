@@ -47,6 +47,9 @@ class TrainSettings:
     """GraspNet: at most this many labelled (pixel, orientation) entries per crop enter the BCE."""
     val_fraction: float = 0.1
     """Share of the store's scenes held out for validation (split by scene, never by grasp)."""
+    train_labels: int = 0  # 0: every training label
+    """> 0: train on a fixed random subset of this many of the training split's labelled grasps (the
+    sample-efficiency study's stages set it); validation is unchanged."""
     augment: bool | None = None  # null: rotation augmentation for the twins only
     """Random rotations (multiples of the channel step) of inputs and labels; None = only for the
     non-equivariant twins (the paper's "non-equi + data aug" ablation)."""
@@ -60,8 +63,9 @@ class TrainSettings:
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1 (got {getattr(self, name)})")
         if self.steps_per_epoch < 0 or self.crop_px < 0 or self.num_workers < 0 or self.closed_loop_scenes < 0 \
-                or self.patience < 0:
-            raise ValueError("steps_per_epoch, crop_px, num_workers, closed_loop_scenes and patience must be >= 0")
+                or self.patience < 0 or self.train_labels < 0:
+            raise ValueError("steps_per_epoch, crop_px, num_workers, closed_loop_scenes, patience and train_labels "
+                             "must be >= 0")
         if not 0.0 < self.val_fraction < 1.0:
             raise ValueError(f"val_fraction must be in (0, 1) (got {self.val_fraction})")
         from epg.devices import ACCELERATORS

@@ -82,6 +82,7 @@ train_grasp:
   weight_decay: 1.0e-05
   max_labels_per_crop: 256
   val_fraction: 0.1
+  train_labels: 0          # 0: every training label
   augment: null            # null: rotation augmentation for the twins only
   num_workers: 0
   threads: 2
@@ -103,6 +104,7 @@ train_critic:
   weight_decay: 1.0e-05
   max_labels_per_crop: 256
   val_fraction: 0.1
+  train_labels: 0          # 0: every training label
   augment: null            # null: rotation augmentation for the twins only
   num_workers: 0
   threads: 2

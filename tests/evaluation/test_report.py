@@ -104,3 +104,24 @@ def test_the_report_says_how_each_step1_net_ended_its_training():
     assert "ran the whole cap of 20 epochs (validation still improving within the last 3)" in _budget(full)
     assert "ran all 8 epochs (no early stopping)" in _budget({**base, "stopped_early": False, "patience": 0})
     assert _budget({}) == "budget not recorded"
+
+
+def test_the_sample_efficiency_study_table_and_its_answer():
+    from epg.report.sample_efficiency import study_points, study_table, twin_reach
+
+    def m(labels, auc, gsr, n=120, epoch=4):
+        return {"train_labels": labels, "val_auc": auc, "gsr": gsr, "grasps": n, "successes": round(gsr * n),
+                "epoch_kept": epoch}
+
+    metrics = {"study/c6_1000": m(1000, 0.80, 0.70), "study/twin_1000": m(1000, 0.70, 0.50),
+               "study/c6_3000": m(3000, 0.85, 0.80), "study/twin_3000": m(3000, 0.75, 0.60),
+               "study/c6_30000": m(64000, 0.93, 0.90), "study/twin_30000": m(64000, 0.80, 0.70)}  # a small store
+    full = {"c6": m(64000, 0.93, 0.90), "twin": m(64000, 0.80, 0.70)}
+    points = study_points(metrics, (1000, 3000, 10000, 30000), full)
+    assert [p["labels"] for p in points] == [1000, 3000, 64000]  # 10k missing; 30k = the full store: one point
+    table = study_table(points)
+    assert "| 1,000 | 0.800 | 70.0 [" in table and "of 120 |" in table
+    assert "does not reach" in twin_reach(points) and "70.0 %" in twin_reach(points)
+    full["twin"] = m(64000, 0.95, 0.92)
+    metrics["study/twin_30000"] = full["twin"]
+    assert "at 64,000 training labels" in twin_reach(study_points(metrics, (1000, 3000, 30000), full))

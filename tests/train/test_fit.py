@@ -93,3 +93,28 @@ def test_without_patience_every_epoch_runs_and_the_last_net_is_kept(synthetic_st
     result = fit(module, GraspDataModule(synthetic_store, ts, "grasp", False), ts, TINY, tmp_path / "g.pt",
                  tmp_path / "c.csv", None)
     assert len(result["history"]) == 4 and result["best"] == 3
+
+
+def test_train_labels_keeps_a_fixed_subset_of_training_labels_and_the_validation_set(synthetic_store):
+    """The sample-efficiency study's sizes: only the kept labels are items and inside crops; validation is
+    unchanged; a size larger than the split trains on all of it."""
+    import numpy as np
+
+    from epg.train.datasets import GraspCropDataset, StoreArrays
+
+    full = StoreArrays(synthetic_store, 0.3, 0)
+    some = StoreArrays(synthetic_store, 0.3, 0, train_labels=50)
+    kept = some.grasps_of("train")
+    assert len(kept) == 50 and set(kept) <= set(full.grasps_of("train"))
+    np.testing.assert_array_equal(kept, StoreArrays(synthetic_store, 0.3, 0, train_labels=50).grasps_of("train"))
+    np.testing.assert_array_equal(some.grasps_of("val"), full.grasps_of("val"))
+    ds = GraspCropDataset(some, "train", 16, 256, False, 0)
+    assert ds.n_items == 50
+    labels_seen = sum(int(ds[i][3].sum()) for i in range(ds.n_items))
+    a = some.load()
+    per_obs = {o: int((a.g_obs[kept] == o).sum()) for o in set(a.g_obs[kept])}
+    assert labels_seen <= sum(per_obs[int(a.g_obs[g])] for g in kept)  # never a dropped grasp's label
+    dropped = np.setdiff1d(full.grasps_of("train"), kept)
+    assert not set(np.concatenate([m for m in ds._by_obs])) & set(dropped)
+    assert len(StoreArrays(synthetic_store, 0.3, 0, train_labels=10**6).grasps_of("train")) == \
+        len(full.grasps_of("train"))
