@@ -17,6 +17,21 @@ from epg.models.pushnet import PUSH_UNET1_INPUTS, _PushWiring
 from epg.models.unet import UNet, plain_conv, twin_channels
 
 
+def he_init_(*modules: nn.Module) -> None:
+    """He (Kaiming) normal weights, fan-in, for ReLU, and zero biases in every ``nn.Conv2d`` and ``nn.Linear`` of
+    ``modules``: how escnn initialises the C6 nets' convolutions (generalized He init, zero bias). PyTorch's default
+    (uniform weights and biases of +-1/sqrt(fan-in)) left the twin PushNet's output at initialisation dominated by
+    a constant per push direction: spread over the image within a channel 0.0019 against 0.023 between the
+    channels' means, where the C6 net has 0.0069 within and 0.0015 between (one test scene); with this init
+    0.085 and 0.044. CriticNet's MLP head is the same torch module in both nets and keeps PyTorch's init."""
+    for module in modules:
+        for m in module.modules():
+            if isinstance(m, (nn.Conv2d, nn.Linear)):
+                nn.init.kaiming_normal_(m.weight, nonlinearity="relu")
+                if m.bias is not None:
+                    nn.init.zeros_(m.bias)
+
+
 def _channels(widths, settings: ModelSettings) -> list[int]:
     return [twin_channels(w, settings.group_order, settings.kernel_size) for w in widths]
 
@@ -31,6 +46,7 @@ class GraspNetCNN(nn.Module):
         self.settings = settings = (settings or ModelSettings()).validate()
         self.unet = UNet(1, _channels(settings.grasp_widths, settings), settings.n_grasp_orientations,
                          settings.kernel_size, settings.unet_convs_per_level)
+        he_init_(self.unet)
 
     def forward(self, height: torch.Tensor) -> torch.Tensor:
         return self.unet(height * HEIGHT_SCALE_PER_M)
@@ -56,6 +72,7 @@ class CriticNetCNN(_CriticWiring):
             stages.append(nn.ModuleList(blocks))
         self.stages = nn.ModuleList(stages)
         self.group_pool = None
+        he_init_(self.stem, self.stages)
         self.head = _mlp_head(widths[-1])
 
 
@@ -77,4 +94,5 @@ class PushNetCNN(_PushWiring):
         self.attention = GraphAttention(nn.Linear(c1[0], g), nn.Linear(c1[0], g), nn.Linear(c1[0], g), g)
         self.unet2 = UNet(c1[0] + g, _channels(settings.push_unet2_widths, settings),
                           settings.n_push_orientations, k, n, shared_head_bias=True)
+        he_init_(self.unet1, self.attention, self.unet2)
         self.register_buffer("channel_order", torch.arange(settings.n_push_orientations), persistent=False)

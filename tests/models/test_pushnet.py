@@ -147,3 +147,18 @@ def test_twin_pushnet_cannot_keep_a_free_constant_per_push_direction(small_setti
         out = head(torch.zeros(1, head.conv.in_channels, 5, 5))  # no features: only the bias is left
     assert out.shape[1] == 18
     torch.testing.assert_close(out, torch.full_like(out, 0.37))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_twin_pushnet_starts_out_depending_on_the_scene_more_than_on_the_direction(small_settings, tools, seed):
+    """At initialisation the twin's Q varies more over the image within a push direction than between the
+    directions' means, as the C6 net's does: with PyTorch's default init (random biases everywhere) a constant per
+    direction dominated (0.0019 within against 0.023 between on a default-width test scene), which the bandit then
+    fitted instead of the scene (``epg.models.twins.he_init_``)."""
+    rng = np.random.default_rng(seed)
+    height, labels = tools.make_scene(rng, 48, 5)
+    target = (labels == labels.max()).astype(np.float32)
+    torch.manual_seed(seed)
+    q = run(PushNetCNN(small_settings()).eval(), height[None, None], target[None, None], labels[None])[0]
+    within, between = q.std(axis=(1, 2)).mean(), q.mean(axis=(1, 2)).std()
+    assert within > between, (within, between)
