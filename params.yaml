@@ -66,7 +66,7 @@ model:
   push_graph_fields: 8
   graph_edge_threshold_px: 48.0
 train_grasp:
-  epochs: 20
+  epochs: 10
   steps_per_epoch: 120
   patience: 3
   batch_size: 8
@@ -90,7 +90,7 @@ train_grasp:
   num_workers: 0
   threads: 2
 train_critic:
-  epochs: 20
+  epochs: 10
   steps_per_epoch: 200
   patience: 3
   batch_size: 16
@@ -116,10 +116,10 @@ train_critic:
 push:
   max: 5
   tau: 0.8
-  steps: 900
+  steps: 400
   epsilon_start: 0.5
   epsilon_end: 0.05
-  epsilon_decay_steps: 600
+  epsilon_decay_steps: 270
   lr: 0.0001
   critic_lr: 1.0e-05
   huber_delta: 1.0
@@ -136,11 +136,11 @@ push:
   - 15
   workers: 0
   accelerator: auto
-  twin_rotations: 6
+  twin_rotations: 1
   seed: 0
   threads: 2
 baselines:
-  steps: 1500
+  steps: 400
   grasp_fraction: 0.4
   push_fraction: 0.3
   alternate_every: 25
@@ -156,14 +156,14 @@ baselines:
   min_objects: 5
   max_objects: 15
   replay_size: 500
-  mixed_push_steps: 150
-  warm_start_steps: 2000
+  mixed_push_steps: 100
+  warm_start_steps: 1500
   warm_start_batch: 16
   warm_start_lr: 0.001
   warm_start_crop_px: 64
   wang_goal_input: false
   wang_relaxed_grasp: false
-  gate_targets: 150
+  gate_targets: 80
   gate_min_objects: 10
   gate_max_objects: 25
   calibration_success: 0.8
@@ -179,7 +179,7 @@ evaluate:
   - 15
   - 20
   - 25
-  seeds: 2
+  seeds: 1
   targets_per_seed: 50
   masks:
   - sim

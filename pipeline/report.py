@@ -10,6 +10,7 @@ from pathlib import Path
 from epg.evaluation.results import push_gain
 from epg.methods import all_rows, all_stages, results_dir
 from epg.report.evaluation import (
+    percent,
     push_gain_chart,
     push_gain_table,
     table_one,
@@ -317,7 +318,7 @@ def _auc(m: dict) -> str:
 
 
 def _rate(v) -> str:
-    return "-" if v is None else f"{100 * v:.0f} %"
+    return "-" if v is None else f"{percent(v, 0)} %"
 
 
 if __name__ == "__main__":

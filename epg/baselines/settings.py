@@ -11,7 +11,7 @@ METHODS = ("xu2021", "wang2022")
 
 @dataclass
 class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator (epg/baselines; sources: docstrings)
-    steps: int = 1500  # simulated actions per baseline, its three stages together
+    steps: int = 400  # simulated actions per baseline, its three stages together (paper profile: 6000)
     """Simulated actions (grasps and pushes) of training, all stages together: the budget each baseline gets."""
     grasp_fraction: float = 0.4  # grasp-only stage (Xu III-A), then the push stage (III-B), the rest alternates
     # (III-C)
@@ -49,10 +49,10 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
     replay_size: int = 500
     """Past transitions kept; each update adds one drawn with probability proportional to its last |TD error|
     (Xu: prioritised replay of one past sample per step)."""
-    mixed_push_steps: int = 150  # our bandit's steps against Wang's grasp module (EPG's own: push.steps, 900)
+    mixed_push_steps: int = 100  # our bandit's steps against Wang's grasp module (EPG's own: push.steps, 900)
     """Bandit steps of our PushNet against Wang's grasp module (the "Wang (grasp) + ours (push)" row); EPG's own
     PushNet gets ``push.steps``."""
-    warm_start_steps: int = 2000  # supervised steps on the grasp store's trials first (0: none); 2.7 min
+    warm_start_steps: int = 1500  # supervised steps on the grasp store's trials first (0: none); 2.7 min
     """Supervised steps of the grasp net on the grasp store's labelled trials before the online stages
     (``epg.baselines.warm_start``), standing in for the originals' ImageNet-pretrained trunks and Xu's
     pretrained explorer, which cannot be downloaded here. 0: none; a difference from both papers. Measured on the
@@ -72,7 +72,7 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
     wang_relaxed_grasp: bool = False  # Wang's paper, Sec. III-A: grasp the peak of all Q values in training
     """Wang's training grasps act on the peak of the grasp Q over all objects (its paper's relaxation, Sec.
     III-A); False: on the goal's mask, as its code multiplies the grasp Q by the goal mask in every stage."""
-    gate_targets: int = 150  # greedy and random grasp trials on held-out training scenes (epg.baselines.gate)
+    gate_targets: int = 80  # greedy and random grasp trials on held-out training scenes (epg.baselines.gate)
     """Goals of held-out training scenes on which the trained grasp net's greedy grasp and a random grasp on the
     goal's mask are tried (the learning gate, ``epg.baselines.gate``); their greedy trials calibrate the grasp
     threshold. 0: neither (the threshold is ``grasp_q_threshold``)."""

@@ -15,7 +15,7 @@ class EvalSettings:  # the paper's simulated tasks (Tables I-III) with the train
     # and push.reach_m come from the push section
     object_counts: tuple[int, ...] = (10, 15, 20, 25)
     """Object counts of the clutter tasks (Tables I and II)."""
-    seeds: int = 2  # paper: 4
+    seeds: int = 1  # paper: 4
     """Evaluation seeds per object count (paper: 4)."""
     targets_per_seed: int = 50  # rounds per seed = round(50 / objects), at least 1 (paper: 300)
     """Rounds per seed are round(targets_per_seed / objects), at least 1 (paper: 300, e.g. 30 rounds of 10)."""

@@ -60,7 +60,7 @@ def _push(name: str, folder: str, reports: str, wrapper: tuple[str, ...] = (), c
                  comment=comment)
 
 
-STUDY_LABELS = (1000, 3000, 10000, 30000)
+STUDY_LABELS = (1000, 10000)
 """The sample-efficiency study's training sizes (labelled grasps), beside the full store (``train_grasp`` and
 ``train_grasp_twin``). Stage names carry the sizes, so they are the same in every profile (the paper profile's
 full store is its largest point)."""

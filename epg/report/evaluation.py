@@ -50,6 +50,11 @@ def table_order(configs, rows: dict) -> list[str]:
     return sorted(configs, key=key)
 
 
+def percent(v: float | None, digits: int = 1) -> str:
+    """A fraction as a percentage without the sign; "-" for a missing value."""
+    return "-" if v is None else f"{100 * v:.{digits}f}"
+
+
 def _pct(r: dict | None, ci: bool = True) -> str:
     if r is None or r.get("rate") is None:
         return "-"

@@ -11,6 +11,7 @@ import matplotlib
 import numpy as np
 
 from epg.evaluation.push_gain import wilson
+from epg.report.evaluation import percent as _pct
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -41,10 +42,6 @@ def study_points(metrics: dict[str, dict], sizes, full: dict[str, dict]) -> list
                           "ci": list(wilson(k, total)) if total else [None, None], "grasps": total}
         points.append(point)
     return sorted(points, key=lambda p: p["labels"])
-
-
-def _pct(v) -> str:
-    return "-" if v is None else f"{100 * v:.1f}"
 
 
 def study_table(points: list[dict]) -> str:

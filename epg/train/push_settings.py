@@ -11,11 +11,11 @@ class PushSettings:  # step 2 (train_push) and the decision rule (evaluation)
     """Pushes allowed per target before the grasp is forced (paper: 5); 0 = never push."""
     tau: float = 0.8  # CriticNet score at which the policy grasps instead of pushing
     """CriticNet score at or above which the policy grasps instead of pushing (the decision rule, evaluation)."""
-    steps: int = 900  # bandit steps (paper: 2000); about 1 step/s on 2 cores
+    steps: int = 400  # bandit steps (paper: 2000); about 0.7 step/s on 2 cores (the default run's hour)
     """Bandit steps, one push and one PushNet update each (paper: 2000)."""
     epsilon_start: float = 0.5
     epsilon_end: float = 0.05
-    epsilon_decay_steps: int = 600
+    epsilon_decay_steps: int = 270
     """Exploration: epsilon falls linearly from start to end over this many steps, then stays."""
     lr: float = 1e-4  # PushNet
     """PushNet's Adam learning rate."""
@@ -44,7 +44,7 @@ class PushSettings:  # step 2 (train_push) and the decision rule (evaluation)
     """Workers of the push-gain check (its scenes are tasks on the executor); 0 = all cores. The bandit itself is
     one sequential loop. The results do not depend on it."""
     accelerator: str = "auto"
-    twin_rotations: int = 6  # the non-equivariant twin learns from each push's 6 rotations (60 degrees apart)
+    twin_rotations: int = 1  # the non-equivariant twin's rotated copies per push (6: 60 degrees apart, 3x the time)
     """Rotated copies of each sample in a non-equivariant twin's update (6: the C6 orbit, 60 degrees apart; 1: one
     random rotation). The equivariant PushNet ignores it."""
     seed: int = 0

@@ -13,7 +13,7 @@ class TrainSettings:
     """What both trainings read; its defaults are GraspNet's (GraspTrainSettings), CriticTrainSettings changes a
     few. Code that takes either section's settings type-hints this class."""
 
-    epochs: int = 20  # the budget cap: early stopping ends it (EPG's validation BCE rose after ~840 steps, 7 epochs)
+    epochs: int = 10  # the budget cap: early stopping ends it (EPG's validation BCE rose after ~840 steps, 7 epochs)
     """Passes of ``steps_per_epoch`` batches (paper: 30 epochs GraspNet, 15 CriticNet over the full 3.6M labels);
     with ``patience`` > 0 the most it may train."""
     steps_per_epoch: int = 120  # every epoch draws 960 fresh crops (no repeats until all ~64k grasps are used)
@@ -92,7 +92,7 @@ class GraspTrainSettings(TrainSettings):
 class CriticTrainSettings(TrainSettings):
     """params.yaml ``train_critic``: CriticNet's training (MSE, eq. 2)."""
 
-    epochs: int = 20  # the budget cap (EPG's validation AUC still crept up at 12 epochs, 2,400 steps); ~17 s each
+    epochs: int = 10  # the budget cap (EPG's validation AUC still crept up at 12 epochs, 2,400 steps); ~17 s each
     steps_per_epoch: int = 200  # 3,200 fresh grasps per epoch
     batch_size: int = 16
     crop_px: int = 48

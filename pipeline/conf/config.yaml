@@ -65,7 +65,7 @@ model:                     # the nets' image size is sim.image_size, not a key o
   graph_edge_threshold_px: 48.0
 
 train_grasp:
-  epochs: 20               # the budget cap: early stopping ends it (EPG's validation BCE rose after ~840 steps, 7
+  epochs: 10               # the budget cap: early stopping ends it (EPG's validation BCE rose after ~840 steps, 7
                            # epochs)
   steps_per_epoch: 120     # every epoch draws 960 fresh crops (no repeats until all ~64k grasps are used)
   patience: 3              # early stopping; 0: every epoch (step-matched)
@@ -88,7 +88,7 @@ train_grasp:
   threads: 2
 
 train_critic:
-  epochs: 20               # the budget cap (EPG's validation AUC still crept up at 12 epochs, 2,400 steps); ~17 s each
+  epochs: 10               # the budget cap (EPG's validation AUC still crept up at 12 epochs, 2,400 steps); ~17 s each
   steps_per_epoch: 200     # 3,200 fresh grasps per epoch
   patience: 3              # early stopping; 0: every epoch (step-matched)
   batch_size: 16
@@ -112,10 +112,10 @@ train_critic:
 push:                      # step 2 (train_push) and the decision rule (evaluation)
   max: 5                   # pushes allowed per target before the grasp is forced (paper: 5); 0 = never push
   tau: 0.8                 # CriticNet score at which the policy grasps instead of pushing
-  steps: 900               # bandit steps (paper: 2000); about 1 step/s on 2 cores
+  steps: 400               # bandit steps (paper: 2000); about 0.7 step/s on 2 cores (the default run's hour)
   epsilon_start: 0.5
   epsilon_end: 0.05
-  epsilon_decay_steps: 600
+  epsilon_decay_steps: 270
   lr: 0.0001               # PushNet
   critic_lr: 1.0e-05       # CriticNet fine-tuning
   huber_delta: 1.0
@@ -130,12 +130,12 @@ push:                      # step 2 (train_push) and the decision rule (evaluati
   eval_objects: [10, 15]
   workers: 0               # the check's scenes run as tasks on the executor; 0 = all cores; results do not depend on it
   accelerator: auto
-  twin_rotations: 6        # the non-equivariant twin learns from each push's 6 rotations (60 degrees apart)
+  twin_rotations: 1        # the non-equivariant twin's rotated copies per push (6: 60 degrees apart, 3x the time)
   seed: 0
   threads: 2
 
 baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulator (epg/baselines; sources: docstrings)
-  steps: 1500              # simulated actions per baseline, its three stages together
+  steps: 400               # simulated actions per baseline, its three stages together (paper profile: 6000)
   grasp_fraction: 0.4      # grasp-only stage (Xu III-A), then the push stage (III-B), the rest alternates (III-C)
   push_fraction: 0.3
   alternate_every: 25
@@ -153,14 +153,14 @@ baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulato
   min_objects: 5
   max_objects: 15
   replay_size: 500
-  mixed_push_steps: 150    # our bandit's steps against Wang's grasp module (EPG's own: push.steps, 900)
-  warm_start_steps: 2000   # supervised steps on the grasp store's trials first (0: none); 2.7 min
+  mixed_push_steps: 100    # our bandit's steps against Wang's grasp module (EPG's own: push.steps, 900)
+  warm_start_steps: 1500   # supervised steps on the grasp store's trials first (0: none); 2.7 min
   warm_start_batch: 16
   warm_start_lr: 0.001
   warm_start_crop_px: 64   # windows around each grasp (the net's receptive field: 45 px); 0: whole images
   wang_goal_input: false   # Wang's public code: goal-agnostic nets, the goal mask masks the grasp Q
   wang_relaxed_grasp: false  # Wang's paper, Sec. III-A: grasp the peak of all Q values in training
-  gate_targets: 150        # greedy and random grasp trials on held-out training scenes (epg.baselines.gate)
+  gate_targets: 80         # greedy and random grasp trials on held-out training scenes (epg.baselines.gate)
   gate_min_objects: 10     # the gate's piles: the evaluation's densities (10-25), of training objects
   gate_max_objects: 25
   calibration_success: 0.8  # the calibrated threshold: the score whose fitted chance of success is this
@@ -175,7 +175,7 @@ executor:                  # where collect and evaluation run tasks (epg/executi
 evaluate:                  # the paper's simulated tasks (Tables I-III) with the trained policy; push.tau, push.max and
                            # push.reach_m come from the push section
   object_counts: [10, 15, 20, 25]
-  seeds: 2                 # paper: 4
+  seeds: 1                 # paper: 4
   targets_per_seed: 50     # rounds per seed = round(50 / objects), at least 1 (paper: 300)
   masks: [sim, depth]      # the goal task's mask sources: exact (main row), and the depth-only segmenter row
   objects: test            # test, train, or a folder of your own meshes (.obj/.stl) or URDFs

@@ -38,7 +38,6 @@ baselines:
   gate_max_objects: 6
 evaluate:
   object_counts: [5]
-  seeds: 1
   targets_per_seed: 5    # one round of 5 objects
   constrained_cases: [1, 4]
   constrained_iterations: 1
