@@ -116,10 +116,10 @@ train_critic:
 push:
   max: 5
   tau: 0.8
-  steps: 400
+  steps: 900
   epsilon_start: 0.5
   epsilon_end: 0.05
-  epsilon_decay_steps: 270
+  epsilon_decay_steps: 600
   lr: 0.0001
   critic_lr: 1.0e-05
   huber_delta: 1.0

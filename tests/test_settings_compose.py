@@ -234,8 +234,8 @@ def test_config_yaml_carries_the_field_comments():
     from epg.tools.settings_yaml import config_yaml
 
     lines = config_yaml().splitlines()
-    assert ("  steps: 400               # bandit steps (paper: 2000); about 0.7 step/s on 2 cores "
-            "(the default run's hour)") in lines
+    assert ("  steps: 900               # bandit steps (paper: 2000); 0.63 step/s on 2 cores; 400 did not beat "
+            "random pushes") in lines
     assert any(line.startswith("push:") and "# step 2 (train_push)" in line for line in lines)
     assert "  timestep_s: 0.004166666666666667  # 1/240 s" in lines
     assert "  critic_lr: 1.0e-05       # CriticNet fine-tuning" in lines  # a float YAML 1.1 reads back as one

@@ -11,11 +11,11 @@ class PushSettings:  # step 2 (train_push) and the decision rule (evaluation)
     """Pushes allowed per target before the grasp is forced (paper: 5); 0 = never push."""
     tau: float = 0.8  # CriticNet score at which the policy grasps instead of pushing
     """CriticNet score at or above which the policy grasps instead of pushing (the decision rule, evaluation)."""
-    steps: int = 400  # bandit steps (paper: 2000); about 0.7 step/s on 2 cores (the default run's hour)
+    steps: int = 900  # bandit steps (paper: 2000); 0.63 step/s on 2 cores; 400 did not beat random pushes
     """Bandit steps, one push and one PushNet update each (paper: 2000)."""
     epsilon_start: float = 0.5
     epsilon_end: float = 0.05
-    epsilon_decay_steps: int = 270
+    epsilon_decay_steps: int = 600
     """Exploration: epsilon falls linearly from start to end over this many steps, then stays."""
     lr: float = 1e-4  # PushNet
     """PushNet's Adam learning rate."""

@@ -112,10 +112,10 @@ train_critic:
 push:                      # step 2 (train_push) and the decision rule (evaluation)
   max: 5                   # pushes allowed per target before the grasp is forced (paper: 5); 0 = never push
   tau: 0.8                 # CriticNet score at which the policy grasps instead of pushing
-  steps: 400               # bandit steps (paper: 2000); about 0.7 step/s on 2 cores (the default run's hour)
+  steps: 900               # bandit steps (paper: 2000); 0.63 step/s on 2 cores; 400 did not beat random pushes
   epsilon_start: 0.5
   epsilon_end: 0.05
-  epsilon_decay_steps: 270
+  epsilon_decay_steps: 600
   lr: 0.0001               # PushNet
   critic_lr: 1.0e-05       # CriticNet fine-tuning
   huber_delta: 1.0
