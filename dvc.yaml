@@ -495,266 +495,6 @@ stages:
       - reports/twins/train_push/curve.csv:
           cache: false
 
-  study_grasp_c6_1000:  # sample-efficiency study: GraspNet (c6) on 1000 labels
-    cmd: python -m pipeline.variant --method epg --set train_grasp.train_labels=1000 -- pipeline.train_grasp --store data/grasps.zarr --out data/models/study/c6_1000/graspnet.pt --reports reports/study/c6_1000
-    deps:
-      - data/grasps.zarr
-      - epg/action_space.py
-      - epg/data/location.py
-      - epg/data/store.py
-      - epg/devices.py
-      - epg/evaluation/closed_loop.py
-      - epg/gripper_geometry.py
-      - epg/models/__init__.py
-      - epg/models/augmentation.py
-      - epg/models/checkpoint.py
-      - epg/models/configuration.py
-      - epg/models/criticnet.py
-      - epg/models/factory.py
-      - epg/models/graph_attention.py
-      - epg/models/graspnet.py
-      - epg/models/inputs.py
-      - epg/models/pushnet.py
-      - epg/models/twins.py
-      - epg/models/unet.py
-      - epg/policy/grasping.py
-      - epg/report/curves.py
-      - epg/settings.py
-      - epg/sim/actions.py
-      - epg/sim/camera.py
-      - epg/sim/config.py
-      - epg/sim/env.py
-      - epg/sim/footprint.py
-      - epg/sim/gripper.py
-      - epg/sim/objects.py
-      - epg/tracking.py
-      - epg/train/datamodule.py
-      - epg/train/datasets.py
-      - epg/train/fit.py
-      - epg/train/metrics.py
-      - epg/train/modules.py
-      - epg/train/sampling.py
-      - epg/train/seeding.py
-      - epg/train/settings.py
-      - pipeline/common.py
-      - pipeline/params.py
-      - pipeline/train_grasp.py
-      - pipeline/training.py
-      - pipeline/variant.py
-    params:
-      - sim
-      - model
-      - train_grasp
-    outs:
-      - data/models/study/c6_1000/graspnet.pt
-      - reports/study/c6_1000/settings.json:
-          cache: false
-      - reports/study/c6_1000/params.yaml:
-          cache: false
-      - reports/study/c6_1000/curve.png:
-          cache: false
-    metrics:
-      - reports/study/c6_1000/metrics.json:
-          cache: false
-    plots:
-      - reports/study/c6_1000/curve.csv:
-          cache: false
-
-  study_grasp_twin_1000:  # sample-efficiency study: GraspNet (twin) on 1000 labels
-    cmd: python -m pipeline.variant --method epg_non_equi --set train_grasp.train_labels=1000 --set model.equivariant=false -- pipeline.train_grasp --store data/grasps.zarr --out data/models/study/twin_1000/graspnet.pt --reports reports/study/twin_1000
-    deps:
-      - data/grasps.zarr
-      - epg/action_space.py
-      - epg/data/location.py
-      - epg/data/store.py
-      - epg/devices.py
-      - epg/evaluation/closed_loop.py
-      - epg/gripper_geometry.py
-      - epg/models/__init__.py
-      - epg/models/augmentation.py
-      - epg/models/checkpoint.py
-      - epg/models/configuration.py
-      - epg/models/criticnet.py
-      - epg/models/factory.py
-      - epg/models/graph_attention.py
-      - epg/models/graspnet.py
-      - epg/models/inputs.py
-      - epg/models/pushnet.py
-      - epg/models/twins.py
-      - epg/models/unet.py
-      - epg/policy/grasping.py
-      - epg/report/curves.py
-      - epg/settings.py
-      - epg/sim/actions.py
-      - epg/sim/camera.py
-      - epg/sim/config.py
-      - epg/sim/env.py
-      - epg/sim/footprint.py
-      - epg/sim/gripper.py
-      - epg/sim/objects.py
-      - epg/tracking.py
-      - epg/train/datamodule.py
-      - epg/train/datasets.py
-      - epg/train/fit.py
-      - epg/train/metrics.py
-      - epg/train/modules.py
-      - epg/train/sampling.py
-      - epg/train/seeding.py
-      - epg/train/settings.py
-      - pipeline/common.py
-      - pipeline/params.py
-      - pipeline/train_grasp.py
-      - pipeline/training.py
-      - pipeline/variant.py
-    params:
-      - sim
-      - model
-      - train_grasp
-    outs:
-      - data/models/study/twin_1000/graspnet.pt
-      - reports/study/twin_1000/settings.json:
-          cache: false
-      - reports/study/twin_1000/params.yaml:
-          cache: false
-      - reports/study/twin_1000/curve.png:
-          cache: false
-    metrics:
-      - reports/study/twin_1000/metrics.json:
-          cache: false
-    plots:
-      - reports/study/twin_1000/curve.csv:
-          cache: false
-
-  study_grasp_c6_10000:  # sample-efficiency study: GraspNet (c6) on 10000 labels
-    cmd: python -m pipeline.variant --method epg --set train_grasp.train_labels=10000 -- pipeline.train_grasp --store data/grasps.zarr --out data/models/study/c6_10000/graspnet.pt --reports reports/study/c6_10000
-    deps:
-      - data/grasps.zarr
-      - epg/action_space.py
-      - epg/data/location.py
-      - epg/data/store.py
-      - epg/devices.py
-      - epg/evaluation/closed_loop.py
-      - epg/gripper_geometry.py
-      - epg/models/__init__.py
-      - epg/models/augmentation.py
-      - epg/models/checkpoint.py
-      - epg/models/configuration.py
-      - epg/models/criticnet.py
-      - epg/models/factory.py
-      - epg/models/graph_attention.py
-      - epg/models/graspnet.py
-      - epg/models/inputs.py
-      - epg/models/pushnet.py
-      - epg/models/twins.py
-      - epg/models/unet.py
-      - epg/policy/grasping.py
-      - epg/report/curves.py
-      - epg/settings.py
-      - epg/sim/actions.py
-      - epg/sim/camera.py
-      - epg/sim/config.py
-      - epg/sim/env.py
-      - epg/sim/footprint.py
-      - epg/sim/gripper.py
-      - epg/sim/objects.py
-      - epg/tracking.py
-      - epg/train/datamodule.py
-      - epg/train/datasets.py
-      - epg/train/fit.py
-      - epg/train/metrics.py
-      - epg/train/modules.py
-      - epg/train/sampling.py
-      - epg/train/seeding.py
-      - epg/train/settings.py
-      - pipeline/common.py
-      - pipeline/params.py
-      - pipeline/train_grasp.py
-      - pipeline/training.py
-      - pipeline/variant.py
-    params:
-      - sim
-      - model
-      - train_grasp
-    outs:
-      - data/models/study/c6_10000/graspnet.pt
-      - reports/study/c6_10000/settings.json:
-          cache: false
-      - reports/study/c6_10000/params.yaml:
-          cache: false
-      - reports/study/c6_10000/curve.png:
-          cache: false
-    metrics:
-      - reports/study/c6_10000/metrics.json:
-          cache: false
-    plots:
-      - reports/study/c6_10000/curve.csv:
-          cache: false
-
-  study_grasp_twin_10000:  # sample-efficiency study: GraspNet (twin) on 10000 labels
-    cmd: python -m pipeline.variant --method epg_non_equi --set train_grasp.train_labels=10000 --set model.equivariant=false -- pipeline.train_grasp --store data/grasps.zarr --out data/models/study/twin_10000/graspnet.pt --reports reports/study/twin_10000
-    deps:
-      - data/grasps.zarr
-      - epg/action_space.py
-      - epg/data/location.py
-      - epg/data/store.py
-      - epg/devices.py
-      - epg/evaluation/closed_loop.py
-      - epg/gripper_geometry.py
-      - epg/models/__init__.py
-      - epg/models/augmentation.py
-      - epg/models/checkpoint.py
-      - epg/models/configuration.py
-      - epg/models/criticnet.py
-      - epg/models/factory.py
-      - epg/models/graph_attention.py
-      - epg/models/graspnet.py
-      - epg/models/inputs.py
-      - epg/models/pushnet.py
-      - epg/models/twins.py
-      - epg/models/unet.py
-      - epg/policy/grasping.py
-      - epg/report/curves.py
-      - epg/settings.py
-      - epg/sim/actions.py
-      - epg/sim/camera.py
-      - epg/sim/config.py
-      - epg/sim/env.py
-      - epg/sim/footprint.py
-      - epg/sim/gripper.py
-      - epg/sim/objects.py
-      - epg/tracking.py
-      - epg/train/datamodule.py
-      - epg/train/datasets.py
-      - epg/train/fit.py
-      - epg/train/metrics.py
-      - epg/train/modules.py
-      - epg/train/sampling.py
-      - epg/train/seeding.py
-      - epg/train/settings.py
-      - pipeline/common.py
-      - pipeline/params.py
-      - pipeline/train_grasp.py
-      - pipeline/training.py
-      - pipeline/variant.py
-    params:
-      - sim
-      - model
-      - train_grasp
-    outs:
-      - data/models/study/twin_10000/graspnet.pt
-      - reports/study/twin_10000/settings.json:
-          cache: false
-      - reports/study/twin_10000/params.yaml:
-          cache: false
-      - reports/study/twin_10000/curve.png:
-          cache: false
-    metrics:
-      - reports/study/twin_10000/metrics.json:
-          cache: false
-    plots:
-      - reports/study/twin_10000/curve.csv:
-          cache: false
-
   train_baseline_xu2021:  # Xu et al. 2021, trained in our simulator (epg/baselines/train.py)
     cmd: python -m pipeline.train_baseline --method xu2021 --store data/grasps.zarr --out data/models/baselines/xu2021.pt --reports reports/baselines/xu2021
     deps:
@@ -2000,10 +1740,6 @@ stages:
       - reports/twins/train_grasp/metrics.json
       - reports/twins/train_critic/metrics.json
       - reports/twins/train_push/metrics.json
-      - reports/study/c6_1000/metrics.json
-      - reports/study/twin_1000/metrics.json
-      - reports/study/c6_10000/metrics.json
-      - reports/study/twin_10000/metrics.json
       - reports/baselines/xu2021/metrics.json
       - reports/baselines/wang2022/metrics.json
       - reports/baselines/pushnet_wang_grasp/metrics.json
@@ -2034,7 +1770,6 @@ stages:
       - epg/policy/imagination.py
       - epg/policy/pushing.py
       - epg/report/evaluation.py
-      - epg/report/sample_efficiency.py
       - epg/sim/camera.py
       - epg/tracking.py
       - pipeline/common.py
@@ -2043,6 +1778,311 @@ stages:
       - reports/README.md:
           cache: false
       - reports/figures:
+          cache: false
+
+  study_grasp_c6_1000:  # sample-efficiency study: GraspNet (c6) on 1000 labels
+    cmd: python -m pipeline.variant --method epg --set train_grasp.train_labels=1000 -- pipeline.train_grasp --store data/grasps.zarr --out data/models/study/c6_1000/graspnet.pt --reports reports/study/c6_1000
+    deps:
+      - data/grasps.zarr
+      - epg/action_space.py
+      - epg/data/location.py
+      - epg/data/store.py
+      - epg/devices.py
+      - epg/evaluation/closed_loop.py
+      - epg/gripper_geometry.py
+      - epg/models/__init__.py
+      - epg/models/augmentation.py
+      - epg/models/checkpoint.py
+      - epg/models/configuration.py
+      - epg/models/criticnet.py
+      - epg/models/factory.py
+      - epg/models/graph_attention.py
+      - epg/models/graspnet.py
+      - epg/models/inputs.py
+      - epg/models/pushnet.py
+      - epg/models/twins.py
+      - epg/models/unet.py
+      - epg/policy/grasping.py
+      - epg/report/curves.py
+      - epg/settings.py
+      - epg/sim/actions.py
+      - epg/sim/camera.py
+      - epg/sim/config.py
+      - epg/sim/env.py
+      - epg/sim/footprint.py
+      - epg/sim/gripper.py
+      - epg/sim/objects.py
+      - epg/tracking.py
+      - epg/train/datamodule.py
+      - epg/train/datasets.py
+      - epg/train/fit.py
+      - epg/train/metrics.py
+      - epg/train/modules.py
+      - epg/train/sampling.py
+      - epg/train/seeding.py
+      - epg/train/settings.py
+      - pipeline/common.py
+      - pipeline/params.py
+      - pipeline/train_grasp.py
+      - pipeline/training.py
+      - pipeline/variant.py
+    params:
+      - sim
+      - model
+      - train_grasp
+    outs:
+      - data/models/study/c6_1000/graspnet.pt
+      - reports/study/c6_1000/settings.json:
+          cache: false
+      - reports/study/c6_1000/params.yaml:
+          cache: false
+      - reports/study/c6_1000/curve.png:
+          cache: false
+    metrics:
+      - reports/study/c6_1000/metrics.json:
+          cache: false
+    plots:
+      - reports/study/c6_1000/curve.csv:
+          cache: false
+
+  study_grasp_twin_1000:  # sample-efficiency study: GraspNet (twin) on 1000 labels
+    cmd: python -m pipeline.variant --method epg_non_equi --set train_grasp.train_labels=1000 --set model.equivariant=false -- pipeline.train_grasp --store data/grasps.zarr --out data/models/study/twin_1000/graspnet.pt --reports reports/study/twin_1000
+    deps:
+      - data/grasps.zarr
+      - epg/action_space.py
+      - epg/data/location.py
+      - epg/data/store.py
+      - epg/devices.py
+      - epg/evaluation/closed_loop.py
+      - epg/gripper_geometry.py
+      - epg/models/__init__.py
+      - epg/models/augmentation.py
+      - epg/models/checkpoint.py
+      - epg/models/configuration.py
+      - epg/models/criticnet.py
+      - epg/models/factory.py
+      - epg/models/graph_attention.py
+      - epg/models/graspnet.py
+      - epg/models/inputs.py
+      - epg/models/pushnet.py
+      - epg/models/twins.py
+      - epg/models/unet.py
+      - epg/policy/grasping.py
+      - epg/report/curves.py
+      - epg/settings.py
+      - epg/sim/actions.py
+      - epg/sim/camera.py
+      - epg/sim/config.py
+      - epg/sim/env.py
+      - epg/sim/footprint.py
+      - epg/sim/gripper.py
+      - epg/sim/objects.py
+      - epg/tracking.py
+      - epg/train/datamodule.py
+      - epg/train/datasets.py
+      - epg/train/fit.py
+      - epg/train/metrics.py
+      - epg/train/modules.py
+      - epg/train/sampling.py
+      - epg/train/seeding.py
+      - epg/train/settings.py
+      - pipeline/common.py
+      - pipeline/params.py
+      - pipeline/train_grasp.py
+      - pipeline/training.py
+      - pipeline/variant.py
+    params:
+      - sim
+      - model
+      - train_grasp
+    outs:
+      - data/models/study/twin_1000/graspnet.pt
+      - reports/study/twin_1000/settings.json:
+          cache: false
+      - reports/study/twin_1000/params.yaml:
+          cache: false
+      - reports/study/twin_1000/curve.png:
+          cache: false
+    metrics:
+      - reports/study/twin_1000/metrics.json:
+          cache: false
+    plots:
+      - reports/study/twin_1000/curve.csv:
+          cache: false
+
+  study_grasp_c6_10000:  # sample-efficiency study: GraspNet (c6) on 10000 labels
+    cmd: python -m pipeline.variant --method epg --set train_grasp.train_labels=10000 -- pipeline.train_grasp --store data/grasps.zarr --out data/models/study/c6_10000/graspnet.pt --reports reports/study/c6_10000
+    deps:
+      - data/grasps.zarr
+      - epg/action_space.py
+      - epg/data/location.py
+      - epg/data/store.py
+      - epg/devices.py
+      - epg/evaluation/closed_loop.py
+      - epg/gripper_geometry.py
+      - epg/models/__init__.py
+      - epg/models/augmentation.py
+      - epg/models/checkpoint.py
+      - epg/models/configuration.py
+      - epg/models/criticnet.py
+      - epg/models/factory.py
+      - epg/models/graph_attention.py
+      - epg/models/graspnet.py
+      - epg/models/inputs.py
+      - epg/models/pushnet.py
+      - epg/models/twins.py
+      - epg/models/unet.py
+      - epg/policy/grasping.py
+      - epg/report/curves.py
+      - epg/settings.py
+      - epg/sim/actions.py
+      - epg/sim/camera.py
+      - epg/sim/config.py
+      - epg/sim/env.py
+      - epg/sim/footprint.py
+      - epg/sim/gripper.py
+      - epg/sim/objects.py
+      - epg/tracking.py
+      - epg/train/datamodule.py
+      - epg/train/datasets.py
+      - epg/train/fit.py
+      - epg/train/metrics.py
+      - epg/train/modules.py
+      - epg/train/sampling.py
+      - epg/train/seeding.py
+      - epg/train/settings.py
+      - pipeline/common.py
+      - pipeline/params.py
+      - pipeline/train_grasp.py
+      - pipeline/training.py
+      - pipeline/variant.py
+    params:
+      - sim
+      - model
+      - train_grasp
+    outs:
+      - data/models/study/c6_10000/graspnet.pt
+      - reports/study/c6_10000/settings.json:
+          cache: false
+      - reports/study/c6_10000/params.yaml:
+          cache: false
+      - reports/study/c6_10000/curve.png:
+          cache: false
+    metrics:
+      - reports/study/c6_10000/metrics.json:
+          cache: false
+    plots:
+      - reports/study/c6_10000/curve.csv:
+          cache: false
+
+  study_grasp_twin_10000:  # sample-efficiency study: GraspNet (twin) on 10000 labels
+    cmd: python -m pipeline.variant --method epg_non_equi --set train_grasp.train_labels=10000 --set model.equivariant=false -- pipeline.train_grasp --store data/grasps.zarr --out data/models/study/twin_10000/graspnet.pt --reports reports/study/twin_10000
+    deps:
+      - data/grasps.zarr
+      - epg/action_space.py
+      - epg/data/location.py
+      - epg/data/store.py
+      - epg/devices.py
+      - epg/evaluation/closed_loop.py
+      - epg/gripper_geometry.py
+      - epg/models/__init__.py
+      - epg/models/augmentation.py
+      - epg/models/checkpoint.py
+      - epg/models/configuration.py
+      - epg/models/criticnet.py
+      - epg/models/factory.py
+      - epg/models/graph_attention.py
+      - epg/models/graspnet.py
+      - epg/models/inputs.py
+      - epg/models/pushnet.py
+      - epg/models/twins.py
+      - epg/models/unet.py
+      - epg/policy/grasping.py
+      - epg/report/curves.py
+      - epg/settings.py
+      - epg/sim/actions.py
+      - epg/sim/camera.py
+      - epg/sim/config.py
+      - epg/sim/env.py
+      - epg/sim/footprint.py
+      - epg/sim/gripper.py
+      - epg/sim/objects.py
+      - epg/tracking.py
+      - epg/train/datamodule.py
+      - epg/train/datasets.py
+      - epg/train/fit.py
+      - epg/train/metrics.py
+      - epg/train/modules.py
+      - epg/train/sampling.py
+      - epg/train/seeding.py
+      - epg/train/settings.py
+      - pipeline/common.py
+      - pipeline/params.py
+      - pipeline/train_grasp.py
+      - pipeline/training.py
+      - pipeline/variant.py
+    params:
+      - sim
+      - model
+      - train_grasp
+    outs:
+      - data/models/study/twin_10000/graspnet.pt
+      - reports/study/twin_10000/settings.json:
+          cache: false
+      - reports/study/twin_10000/params.yaml:
+          cache: false
+      - reports/study/twin_10000/curve.png:
+          cache: false
+    metrics:
+      - reports/study/twin_10000/metrics.json:
+          cache: false
+    plots:
+      - reports/study/twin_10000/curve.csv:
+          cache: false
+
+  study_report:  # reports/study/README.md: the sample-efficiency study
+    cmd: python -m pipeline.study_report --reports reports
+    deps:
+      - reports/train_grasp/metrics.json
+      - reports/twins/train_grasp/metrics.json
+      - reports/study/c6_1000/metrics.json
+      - reports/study/twin_1000/metrics.json
+      - reports/study/c6_10000/metrics.json
+      - reports/study/twin_10000/metrics.json
+      - epg/action_space.py
+      - epg/devices.py
+      - epg/evaluation/push_gain.py
+      - epg/gripper_geometry.py
+      - epg/methods/__init__.py
+      - epg/methods/epg.py
+      - epg/methods/spec.py
+      - epg/models/__init__.py
+      - epg/models/augmentation.py
+      - epg/models/checkpoint.py
+      - epg/models/configuration.py
+      - epg/models/criticnet.py
+      - epg/models/factory.py
+      - epg/models/graph_attention.py
+      - epg/models/graspnet.py
+      - epg/models/inputs.py
+      - epg/models/pushnet.py
+      - epg/models/twins.py
+      - epg/models/unet.py
+      - epg/policy/episodes.py
+      - epg/policy/grasp_module.py
+      - epg/policy/grasping.py
+      - epg/policy/imagination.py
+      - epg/policy/pushing.py
+      - epg/report/evaluation.py
+      - epg/report/sample_efficiency.py
+      - epg/sim/camera.py
+      - epg/tracking.py
+      - pipeline/common.py
+      - pipeline/study_report.py
+    outs:
+      - reports/study/README.md:
+          cache: false
+      - reports/study/figures:
           cache: false
 
 plots:
@@ -2061,7 +2101,7 @@ plots:
   - "Sample efficiency: GraspNet against its training labels":
       x: labels
       y:
-        reports/figures/sample_efficiency.csv: [c6_auc, twin_auc, c6_gsr, twin_gsr]
+        reports/study/figures/sample_efficiency.csv: [c6_auc, twin_auc, c6_gsr, twin_gsr]
   - Baselines' training (goal grasp success, reward):
       x: step
       y:

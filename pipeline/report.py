@@ -9,6 +9,7 @@ from pathlib import Path
 
 from epg.evaluation.results import push_gain
 from epg.methods import all_rows, all_stages, results_dir
+from epg.methods.epg import study_stages
 from epg.report.evaluation import (
     percent,
     push_gain_chart,
@@ -20,7 +21,6 @@ from epg.report.evaluation import (
     table_two,
     table_two_counts,
 )
-from epg.report.sample_efficiency import plot_study, study_points, study_table, twin_reach, write_study_csv
 from pipeline.common import stage_parser
 
 STAGES = ("collect", "train_grasp", "train_critic", "train_push")  # EPG's: their metrics are always read
@@ -29,7 +29,10 @@ STAGES = ("collect", "train_grasp", "train_critic", "train_push")  # EPG's: thei
 def _training_stages() -> dict[str, str]:
     """{reports folder: stage} of every other row's training stage (registry order)."""
     out = {}
+    study = {s.name for s in study_stages()}  # their page is study_report's
     for stage in all_stages():
+        if stage.name in study:
+            continue
         for m in stage.metrics:
             folder = m.removeprefix("reports/").removesuffix("/metrics.json")
             if stage.name not in STAGES:
@@ -207,7 +210,8 @@ def main(argv: list[str] | None = None) -> None:
         "Goal-conditioned, Wang et al. 2022 and Xu et al. 2021:", "",
         _pictures(reports / "evaluate" / "wang2022" / "goal" / "pictures", reports, 2, "wang2022"), "",
         _pictures(reports / "evaluate" / "xu2021" / "goal" / "pictures", reports, 2, "xu2021"), "",
-        *_study_section(row_metrics, sm["train_grasp"], figures),
+        "The sample-efficiency study (GraspNet, C6 and twin, against its training labels) has its own page: "
+        "[`study/README.md`](study/README.md) (stage `study_report`).", "",
         "## Training", "",
         "![GraspNet](train_grasp/curve.png) ![CriticNet](train_critic/curve.png) ![PushNet](train_push/curve.png)",
         "",
@@ -242,24 +246,6 @@ def _baseline_notes(rows: dict, row_metrics: dict) -> str:
                  f"PushNet {twin.get('steps')} bandit steps in "
                  f"{twin.get('train_wall_s', 0) / 60:.1f} min.")
     return "\n".join(lines)
-
-
-def _study_section(row_metrics: dict, c6_full: dict, figures: Path) -> list[str]:
-    """The sample-efficiency study: its table, plot (``figures/sample_efficiency.png``; ``.csv`` for `dvc plots`)
-    and the sentence that answers its question."""
-    from epg.methods.epg import STUDY_LABELS
-
-    points = study_points(row_metrics, STUDY_LABELS, {"c6": c6_full, "twin": row_metrics.get("twins/train_grasp", {})})
-    out = ["## Sample efficiency: GraspNet against its training labels", ""]
-    if not points:
-        return out + ["(no study stages in this run)", ""]
-    write_study_csv(points, figures / "sample_efficiency.csv")
-    plot_study(points, figures / "sample_efficiency.png")
-    return out + [
-        "Each net on a fixed random subset of the store's training labels (`train_grasp.train_labels`; the largest "
-        "point is the full store), trained until its validation loss stopped falling, the same validation scenes "
-        "and closed-loop check (top-1 grasp on every object of held-out test-object scenes) for all.", "",
-        study_table(points), "", twin_reach(points), "", "![sample efficiency](figures/sample_efficiency.png)", ""]
 
 
 def _budget(m: dict) -> str:

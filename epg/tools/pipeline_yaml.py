@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 from epg.methods import FAMILIES, Keys, Row, Stage, all_rows, all_stages, family_of, results_dir
+from epg.methods.epg import study_stages
 from epg.tools.closure import ROOT, import_closure
 
 HEADER = """\
@@ -52,7 +53,7 @@ plots:
   - "Sample efficiency: GraspNet against its training labels":
       x: labels
       y:
-        reports/figures/sample_efficiency.csv: [c6_auc, twin_auc, c6_gsr, twin_gsr]
+        reports/study/figures/sample_efficiency.csv: [c6_auc, twin_auc, c6_gsr, twin_gsr]
   - Baselines' training (goal grasp success, reward):
       x: step
       y:
@@ -112,12 +113,24 @@ def report_stage(rows: dict[str, Row], training: list[Stage]) -> Stage:
                  imports=FAMILIES, comment="reports/README.md: Tables I-III, the push-gain chart, pictures, times")
 
 
+def study_report_stage(study: list[Stage], training: list[Stage]) -> Stage:
+    """The sample-efficiency study's page, apart from ``report``: Tables I-III do not wait for the study's
+    trainings (`dvc repro report`), and the study can be added later (`dvc repro study_report`)."""
+    full = [m for s in training if s.name in ("train_grasp", "train_grasp_twin") for m in s.metrics]
+    return Stage("study_report", "pipeline.study_report", ("--reports", "reports"), (),
+                 data=tuple(full + [m for s in study for m in s.metrics]),
+                 reports=("reports/study/README.md", "reports/study/figures"),
+                 comment="reports/study/README.md: the sample-efficiency study")
+
+
 def stages() -> list[Stage]:
-    training = all_stages()
+    study = set(s.name for s in study_stages())
+    training = [s for s in all_stages() if s.name not in study]
     rows = all_rows()
     ordered = sorted(rows.values(), key=lambda r: r.name != "epg")  # EPG's evaluations first
     evals = [evaluation_stage(r, t) for r in ordered for t in ("goal", "clearing", "constrained") if t in r.tasks]
-    return training + evals + [report_stage(rows, training)]
+    studied = [s for s in all_stages() if s.name in study]
+    return training + evals + [report_stage(rows, training)] + studied + [study_report_stage(studied, training)]
 
 
 def code_deps(stage: Stage) -> list[str]:

@@ -1,5 +1,9 @@
 """The generated report's tables: the paper's numbers beside ours, intervals, counts."""
 
+import json
+
+import pytest
+
 from epg.evaluation.results import summarize
 from epg.report.evaluation import push_gain_chart, table_one, table_three, table_two
 
@@ -125,3 +129,28 @@ def test_the_sample_efficiency_study_table_and_its_answer():
     full["twin"] = m(64000, 0.95, 0.92)
     metrics["study/twin_30000"] = full["twin"]
     assert "at 64,000 training labels" in twin_reach(study_points(metrics, (1000, 3000, 30000), full))
+
+
+def test_the_study_page_reads_every_training_it_names_and_draws_the_curve(tmp_path):
+    from epg.methods.epg import STUDY_LABELS
+    from pipeline.study_report import study_markdown
+
+    def write(folder, labels, auc, gsr):
+        (tmp_path / folder).mkdir(parents=True, exist_ok=True)
+        (tmp_path / folder / "metrics.json").write_text(json.dumps(
+            {"train_labels": labels, "val_auc": auc, "gsr": gsr, "grasps": 100, "successes": round(100 * gsr),
+             "epoch_kept": 3}))
+
+    write("train_grasp", 64000, 0.94, 0.90)
+    write("twins/train_grasp", 64000, 0.92, 0.80)
+    with pytest.raises(FileNotFoundError, match=f"study/c6_{STUDY_LABELS[0]}/metrics.json"):
+        study_markdown(tmp_path)
+    for n in STUDY_LABELS:
+        write(f"study/c6_{n}", n, 0.85, 0.80)
+        write(f"study/twin_{n}", n, 0.75, 0.60)
+    text = study_markdown(tmp_path)
+    assert f"| {STUDY_LABELS[0]:,} | 0.850 | 80.0 [" in text and "| 64,000 | 0.940 | 90.0 [" in text
+    assert "does not reach" in text
+    assert (tmp_path / "study" / "figures" / "sample_efficiency.png").stat().st_size > 0
+    rows = (tmp_path / "study" / "figures" / "sample_efficiency.csv").read_text().splitlines()
+    assert len(rows) == 1 + len(STUDY_LABELS) + 1
