@@ -210,8 +210,9 @@ def main(argv: list[str] | None = None) -> None:
         "Goal-conditioned, Wang et al. 2022 and Xu et al. 2021:", "",
         _pictures(reports / "evaluate" / "wang2022" / "goal" / "pictures", reports, 2, "wang2022"), "",
         _pictures(reports / "evaluate" / "xu2021" / "goal" / "pictures", reports, 2, "xu2021"), "",
-        "The sample-efficiency study (GraspNet, C6 and twin, against its training labels) has its own page: "
-        "[`study/README.md`](study/README.md) (stage `study_report`).", "",
+        "The sample-efficiency study (GraspNet, C6 and twin, against its training labels) has its own page, "
+        "[`study/README.md`](study/README.md), written by `dvc repro study_report` (a separate stage: this report "
+        "does not wait for the study's trainings).", "",
         "## Training", "",
         "![GraspNet](train_grasp/curve.png) ![CriticNet](train_critic/curve.png) ![PushNet](train_push/curve.png)",
         "",

@@ -3,8 +3,8 @@ of the store's training labels (the ``study_grasp_<net>_<labels>`` stages) besid
 ``train_grasp_twin``): validation AUC and closed-loop GSR with Wilson intervals, a log-axis plot, a csv for
 `dvc plots show`, and the sentence that answers the study's question.
 
-Its own stage, apart from ``report``: the study's eight trainings are the longest optional part of the default
-run, so Tables I-III can be regenerated without it (`dvc repro report`) and the study added later
+Its own stage, apart from ``report``: the study's trainings (two per size) are the longest optional part of the
+default run, so Tables I-III can be regenerated without it (`dvc repro report`) and the study added later
 (`dvc repro study_report`).
 """
 

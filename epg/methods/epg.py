@@ -62,8 +62,9 @@ def _push(name: str, folder: str, reports: str, wrapper: tuple[str, ...] = (), c
 
 STUDY_LABELS = (1000, 10000)
 """The sample-efficiency study's training sizes (labelled grasps), beside the full store (``train_grasp`` and
-``train_grasp_twin``). Stage names carry the sizes, so they are the same in every profile (the paper profile's
-full store is its largest point)."""
+``train_grasp_twin``). Stage names carry the sizes, so they are the same in every profile: the paper profile's
+study is these two sizes and its full store. Two sizes rather than four (1k, 3k, 10k, 30k) to keep the default
+run near its hour; add sizes here and run ``epg-pipeline-yaml``."""
 
 
 def study_stages() -> list[Stage]:

@@ -1,6 +1,7 @@
-"""The sample-efficiency study in the report: GraspNet, equivariant (C6) and twin, against the number of training
-labels (the study's stages, ``epg.methods.epg.study_stages``, and the full store's ``train_grasp`` /
-``train_grasp_twin``): validation AUC and closed-loop top-1 grasp success on test objects, with Wilson intervals."""
+"""The sample-efficiency study's page (``pipeline/study_report.py``): GraspNet, equivariant (C6) and twin, against the
+number of training labels (the study's stages, ``epg.methods.epg.study_stages``, and the full store's
+``train_grasp`` / ``train_grasp_twin``): validation AUC and closed-loop top-1 grasp success on test objects, with
+Wilson intervals."""
 
 from __future__ import annotations
 

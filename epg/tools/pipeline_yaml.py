@@ -4,11 +4,12 @@
     epg-pipeline-yaml --check    # exit 1 if either differs from what it would write (CI runs this)
 
 Each stage comes from a ``Stage`` of a method family (``epg.methods.*.STAGES``: data collection and training) or
-from a row of the registry (one evaluation stage per row and task, and the report over all of them). A stage's code
-deps are the import closure of the modules it runs (``epg.tools.closure``) with the modules the registry names for
-its row (families, policy builder, loaders, settings): complete by construction, and no wider: EPG's stages do not
-depend on baseline code. Its params are the keys its ``Stage`` or row names (``Keys`` expanded from the settings
-dataclass).
+from a row of the registry (one evaluation stage per row and task, and the report over all of them); the sample-
+efficiency study's stages come last, with their own page (``study_report``), so that the report does not wait for
+them. A stage's code deps are the import closure of the modules it runs (``epg.tools.closure``) with the modules the
+registry names for its row (families, policy builder, loaders, settings): complete by construction, and no wider:
+EPG's stages do not depend on baseline code. Its params are the keys its ``Stage`` or row names (``Keys`` expanded
+from the settings dataclass).
 """
 
 from __future__ import annotations

@@ -99,3 +99,17 @@ def test_every_row_names_real_stages_and_loads_what_they_write():
         assert set(row.trained_by) <= set(stages), (row.name, row.trained_by)
         for net in row.nets:
             assert net.path in written, (row.name, net.path)
+
+
+def test_the_report_does_not_wait_for_the_sample_efficiency_study():
+    from epg.methods.epg import study_stages
+    from epg.tools.pipeline_yaml import stages
+
+    by_name = {s.name: s for s in stages()}
+    study = [s.name for s in study_stages()]
+    assert study and all(n in by_name for n in study)
+    study_metrics = {m for n in study for m in by_name[n].metrics}
+    assert not study_metrics & set(by_name["report"].data)
+    assert study_metrics <= set(by_name["study_report"].data)
+    assert {"reports/train_grasp/metrics.json", "reports/twins/train_grasp/metrics.json"} <= set(
+        by_name["study_report"].data)
