@@ -1,23 +1,33 @@
 # params.yaml with model.equivariant=false (pipeline.variant)
 baselines:
   alternate_every: 25
+  calibration_success: 0.8
   epsilon_end: 0.1
   epsilon_start: 0.5
   gamma: 0.5
+  gate_max_objects: 25
+  gate_min_objects: 10
+  gate_targets: 80
   grasp_fraction: 0.4
   grasp_q_threshold: 0.8
   lr: 0.0001
   max_objects: 15
   max_pushes: 5
   min_objects: 5
-  mixed_push_steps: 150
+  mixed_push_steps: 100
   push_fraction: 0.3
   push_gain_margin: 0.1
   replay_size: 500
   seed: 0
   stale_actions: 10
-  steps: 1500
+  steps: 400
   threads: 2
+  wang_goal_input: false
+  wang_relaxed_grasp: false
+  warm_start_batch: 16
+  warm_start_crop_px: 64
+  warm_start_lr: 0.001
+  warm_start_steps: 1500
   weight_decay: 2.0e-05
 collect:
   center_jitter_m: 0.004
@@ -56,7 +66,7 @@ evaluate:
   objects: test
   pictures: 4
   seed: 0
-  seeds: 2
+  seeds: 1
   targets_per_seed: 50
   workers: 0
 executor:
@@ -117,7 +127,7 @@ push:
   steps: 900
   tau: 0.8
   threads: 2
-  twin_rotations: 6
+  twin_rotations: 1
   workers: 0
 sim:
   finger_friction: 1.2
@@ -155,15 +165,17 @@ train_critic:
   closed_loop_scenes: 0
   crop_px: 48
   devices: 1
-  epochs: 12
+  epochs: 10
   lr: 0.001
   max_labels_per_crop: 256
   num_nodes: 1
   num_workers: 0
+  patience: 3
   seed: 0
   steps_per_epoch: 200
   strategy: auto
   threads: 2
+  train_labels: 0
   val_fraction: 0.1
   weight_decay: 1.0e-05
 train_grasp:
@@ -177,14 +189,16 @@ train_grasp:
   closed_loop_scenes: 4
   crop_px: 64
   devices: 1
-  epochs: 7
+  epochs: 10
   lr: 0.001
   max_labels_per_crop: 256
   num_nodes: 1
   num_workers: 0
+  patience: 3
   seed: 0
   steps_per_epoch: 120
   strategy: auto
   threads: 2
+  train_labels: 0
   val_fraction: 0.1
   weight_decay: 1.0e-05
