@@ -125,12 +125,13 @@ def study_report_stage(study: list[Stage], training: list[Stage]) -> Stage:
 
 
 def stages() -> list[Stage]:
-    study = set(s.name for s in study_stages())
-    training = [s for s in all_stages() if s.name not in study]
+    study = {s.name for s in study_stages()}
+    training, studied = [], []
+    for s in all_stages():
+        (studied if s.name in study else training).append(s)
     rows = all_rows()
     ordered = sorted(rows.values(), key=lambda r: r.name != "epg")  # EPG's evaluations first
     evals = [evaluation_stage(r, t) for r in ordered for t in ("goal", "clearing", "constrained") if t in r.tasks]
-    studied = [s for s in all_stages() if s.name in study]
     return training + evals + [report_stage(rows, training)] + studied + [study_report_stage(studied, training)]
 
 
