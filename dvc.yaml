@@ -193,6 +193,7 @@ stages:
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/push_gain_tasks.py
+      - epg/evaluation/stats.py
       - epg/execution.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
@@ -410,6 +411,7 @@ stages:
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/push_gain_tasks.py
+      - epg/evaluation/stats.py
       - epg/execution.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
@@ -510,7 +512,7 @@ stages:
       - epg/data/location.py
       - epg/data/store.py
       - epg/devices.py
-      - epg/evaluation/push_gain.py
+      - epg/evaluation/stats.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
@@ -607,7 +609,7 @@ stages:
       - epg/data/location.py
       - epg/data/store.py
       - epg/devices.py
-      - epg/evaluation/push_gain.py
+      - epg/evaluation/stats.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
@@ -701,6 +703,7 @@ stages:
       - epg/devices.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/push_gain_tasks.py
+      - epg/evaluation/stats.py
       - epg/execution.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
@@ -783,9 +786,9 @@ stages:
       - data/models/pushnet.pt
       - epg/action_space.py
       - epg/devices.py
-      - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
       - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
       - epg/evaluation/tasks.py
       - epg/execution.py
       - epg/gripper_geometry.py
@@ -859,9 +862,9 @@ stages:
       - data/models/pushnet.pt
       - epg/action_space.py
       - epg/devices.py
-      - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
       - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
       - epg/evaluation/tasks.py
       - epg/execution.py
       - epg/gripper_geometry.py
@@ -937,9 +940,9 @@ stages:
       - data/models/pushnet.pt
       - epg/action_space.py
       - epg/devices.py
-      - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
       - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
       - epg/evaluation/tasks.py
       - epg/execution.py
       - epg/gripper_geometry.py
@@ -1013,9 +1016,9 @@ stages:
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
-      - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
       - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
       - epg/evaluation/tasks.py
       - epg/execution.py
       - epg/gripper_geometry.py
@@ -1093,9 +1096,9 @@ stages:
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
-      - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
       - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
       - epg/evaluation/tasks.py
       - epg/execution.py
       - epg/gripper_geometry.py
@@ -1175,9 +1178,9 @@ stages:
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
-      - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
       - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
       - epg/evaluation/tasks.py
       - epg/execution.py
       - epg/gripper_geometry.py
@@ -1252,9 +1255,9 @@ stages:
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
-      - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
       - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
       - epg/evaluation/tasks.py
       - epg/execution.py
       - epg/gripper_geometry.py
@@ -1332,9 +1335,9 @@ stages:
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
-      - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
       - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
       - epg/evaluation/tasks.py
       - epg/execution.py
       - epg/gripper_geometry.py
@@ -1414,9 +1417,9 @@ stages:
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
-      - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
       - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
       - epg/evaluation/tasks.py
       - epg/execution.py
       - epg/gripper_geometry.py
@@ -1492,9 +1495,9 @@ stages:
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
-      - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
       - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
       - epg/evaluation/tasks.py
       - epg/execution.py
       - epg/gripper_geometry.py
@@ -1573,9 +1576,9 @@ stages:
       - epg/baselines/network.py
       - epg/baselines/policy.py
       - epg/devices.py
-      - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
       - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
       - epg/evaluation/tasks.py
       - epg/execution.py
       - epg/gripper_geometry.py
@@ -1650,9 +1653,9 @@ stages:
       - data/models/twins/pushnet.pt
       - epg/action_space.py
       - epg/devices.py
-      - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
       - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
       - epg/evaluation/tasks.py
       - epg/execution.py
       - epg/gripper_geometry.py
@@ -1743,36 +1746,16 @@ stages:
       - reports/baselines/xu2021/metrics.json
       - reports/baselines/wang2022/metrics.json
       - reports/baselines/pushnet_wang_grasp/metrics.json
-      - epg/action_space.py
-      - epg/devices.py
-      - epg/evaluation/push_gain.py
       - epg/evaluation/results.py
-      - epg/gripper_geometry.py
+      - epg/evaluation/stats.py
       - epg/methods/__init__.py
       - epg/methods/baselines.py
       - epg/methods/epg.py
       - epg/methods/spec.py
-      - epg/models/__init__.py
-      - epg/models/augmentation.py
-      - epg/models/checkpoint.py
-      - epg/models/configuration.py
-      - epg/models/criticnet.py
-      - epg/models/factory.py
-      - epg/models/graph_attention.py
-      - epg/models/graspnet.py
-      - epg/models/inputs.py
-      - epg/models/pushnet.py
-      - epg/models/twins.py
-      - epg/models/unet.py
-      - epg/policy/episodes.py
-      - epg/policy/grasp_module.py
-      - epg/policy/grasping.py
-      - epg/policy/imagination.py
-      - epg/policy/pushing.py
       - epg/report/evaluation.py
-      - epg/sim/camera.py
       - epg/tracking.py
       - pipeline/common.py
+      - pipeline/outputs.py
       - pipeline/report.py
     outs:
       - reports/README.md:
@@ -2049,35 +2032,15 @@ stages:
       - reports/study/twin_1000/metrics.json
       - reports/study/c6_10000/metrics.json
       - reports/study/twin_10000/metrics.json
-      - epg/action_space.py
-      - epg/devices.py
-      - epg/evaluation/push_gain.py
-      - epg/gripper_geometry.py
+      - epg/evaluation/stats.py
       - epg/methods/__init__.py
       - epg/methods/epg.py
       - epg/methods/spec.py
-      - epg/models/__init__.py
-      - epg/models/augmentation.py
-      - epg/models/checkpoint.py
-      - epg/models/configuration.py
-      - epg/models/criticnet.py
-      - epg/models/factory.py
-      - epg/models/graph_attention.py
-      - epg/models/graspnet.py
-      - epg/models/inputs.py
-      - epg/models/pushnet.py
-      - epg/models/twins.py
-      - epg/models/unet.py
-      - epg/policy/episodes.py
-      - epg/policy/grasp_module.py
-      - epg/policy/grasping.py
-      - epg/policy/imagination.py
-      - epg/policy/pushing.py
       - epg/report/evaluation.py
       - epg/report/sample_efficiency.py
-      - epg/sim/camera.py
       - epg/tracking.py
       - pipeline/common.py
+      - pipeline/outputs.py
       - pipeline/study_report.py
     outs:
       - reports/study/README.md:

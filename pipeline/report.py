@@ -3,7 +3,6 @@ push-gain chart, episode pictures, the step-1/2 training figures and the setting
 
 from __future__ import annotations
 
-import json
 import subprocess
 from pathlib import Path
 
@@ -22,6 +21,7 @@ from epg.report.evaluation import (
     table_two_counts,
 )
 from pipeline.common import stage_parser
+from pipeline.outputs import read_json
 
 STAGES = ("collect", "train_grasp", "train_critic", "train_push")  # EPG's: their metrics are always read
 
@@ -59,9 +59,7 @@ def _gains(ev: dict, rows: dict) -> dict:
 
 
 def _load(path: Path) -> dict:
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: missing; run `dvc repro` (the report reads every stage's outputs)")
-    return json.loads(path.read_text())
+    return read_json(path, "run `dvc repro` (the report reads every stage's outputs)")
 
 
 def _revision() -> str:

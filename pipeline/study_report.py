@@ -10,21 +10,19 @@ default run, so Tables I-III can be regenerated without it (`dvc repro report`) 
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from epg.methods.epg import STUDY_LABELS
 from epg.report.sample_efficiency import NETS, plot_study, study_points, study_table, twin_reach, write_study_csv
 from pipeline.common import stage_parser
+from pipeline.outputs import read_json
 
 FULL = {"c6": "train_grasp", "twin": "twins/train_grasp"}
 
 
 def _load(path: Path) -> dict:
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: missing; run `dvc repro study_report` (the study reads each of its "
-                                f"trainings' metrics and the full store's)")
-    return json.loads(path.read_text())
+    return read_json(path, "run `dvc repro study_report` (the study reads each of its trainings' metrics and the "
+                           "full store's)")
 
 
 def study_markdown(reports: Path) -> str:

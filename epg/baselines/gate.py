@@ -24,7 +24,7 @@ from tqdm import tqdm
 
 from epg.baselines.policy import QGraspModule
 from epg.baselines.train import MIN_MASK_PX  # goals are masks of at least this many pixels, as in training
-from epg.evaluation.push_gain import wilson
+from epg.evaluation.stats import wilson
 from epg.policy.episodes import mask_of
 
 MIN_ABOVE = 10  # a calibrated threshold has at least this many greedy trials at or above it

@@ -2,8 +2,9 @@
 test objects, for targets whose first imagined grasp fails; every pusher on the same targets from the same state.
 
 Pushers: ``none`` (0 by construction on these targets: it is the reference the others must beat), ``random``
-(a uniformly random candidate push, seeded per target) and ``pushnet`` (PushNet's best candidate). Counts come
-with Wilson 95 % intervals.
+(a uniformly random candidate push, seeded per target) and ``pushnet`` (PushNet's best candidate); as in the
+evaluation, a push that moved nothing is not chosen again on the same scene. Counts come with Wilson 95 %
+intervals.
 """
 
 from __future__ import annotations
@@ -13,34 +14,32 @@ from collections.abc import Callable
 import numpy as np
 from tqdm import tqdm
 
-from epg.policy.episodes import Episode, PushEpisodes
+from epg.evaluation.stats import paired_counts, wilson
+from epg.policy.episodes import Episode, PushEpisodes, unchanged
 from epg.policy.pushing import choose_push, push_candidates, push_q_maps
 
 PUSH_GAIN_SCENES_SEED = 515151  # train_push's push-gain check: held-out scenes, never the training scenes (those draw
 # seeds from the stage's generator), never the evaluation tables' (epg.evaluation.tasks.TABLE_SCENES_SEED)
 
 
-def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion (0, 1 for n = 0)."""
-    if n == 0:
-        return 0.0, 1.0
-    p = successes / n
-    den = 1 + z * z / n
-    mid = (p + z * z / (2 * n)) / den
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return float(max(0.0, mid - half)), float(min(1.0, mid + half))
+def _candidates(ep: Episode, space, push_distance_m: float, reach_m: float, exclude) -> np.ndarray:
+    cands = push_candidates(ep.obs.height_m, ep.labels == ep.target, space, push_distance_m, reach_m=reach_m)
+    for k, r, c in exclude:
+        cands[k, r, c] = False
+    return cands
 
 
 def random_pusher(space, push_distance_m: float, reach_m: float) -> Callable:
-    def choose(ep: Episode, pushnet_unused, rng):
-        cands = push_candidates(ep.obs.height_m, ep.labels == ep.target, space, push_distance_m, reach_m=reach_m)
-        return choose_push(None, cands, space, 1.0, rng)
+    """A uniformly random candidate push; ``exclude``: push-map indices not to choose (see ``scene_targets``)."""
+    def choose(ep: Episode, pushnet_unused, rng, exclude=frozenset()):
+        return choose_push(None, _candidates(ep, space, push_distance_m, reach_m, exclude), space, 1.0, rng)
     return choose
 
 
 def pushnet_pusher(space, push_distance_m: float, reach_m: float) -> Callable:
-    def choose(ep: Episode, pushnet, rng):
-        cands = push_candidates(ep.obs.height_m, ep.labels == ep.target, space, push_distance_m, reach_m=reach_m)
+    """PushNet's best candidate push; ``exclude``: push-map indices not to choose (see ``scene_targets``)."""
+    def choose(ep: Episode, pushnet, rng, exclude=frozenset()):
+        cands = _candidates(ep, space, push_distance_m, reach_m, exclude)
         q = push_q_maps(pushnet, ep.obs.height_m, ep.labels, ep.target)
         return choose_push(q, cands, space, 0.0, rng)
     return choose
@@ -76,11 +75,16 @@ def scene_targets(env: PushEpisodes, pushnet, pushers: dict[str, Callable], scen
                     record[name] = {"success": False, "pushes": []}
                     continue
             rng = np.random.default_rng([seed, scene, obj])
+            # as the evaluation's rule does (epg.evaluation.tasks.target_episode): a push that left this very scene
+            # as it was is not chosen again until something moves (a greedy PushNet would repeat it to the limit)
+            futile: frozenset = frozenset()
             while not ep.done:
-                choice = choose(ep, pushnet, rng)
+                choice = choose(ep, pushnet, rng, futile)
                 if choice is None:
                     break
+                before = ep.obs.height_m
                 env.push(ep, choice)
+                futile = futile | {choice.index} if unchanged(before, ep.obs.height_m) else frozenset()
             record[name] = {"success": bool(ep.before.success), "pushes": [(c.x, c.y, c.theta) for c, *_ in
                                                                             ep.history]}
             if picture is not None and ep.history and drawn[name] < n_pictures:
@@ -143,14 +147,3 @@ def compare_pushers(env: PushEpisodes, pushnet, pushers: dict[str, Callable], n_
     per_scene = (scene_targets(env, pushnet, pushers, scene, object_counts[scene % len(object_counts)], seed,
                                picture, n_pictures) for scene in range(max_scenes))
     return summarize_targets(first_targets(per_scene, n_targets), list(pushers), n_pictures)
-
-
-def paired_counts(episodes: list[dict], a: str, b: str) -> dict:
-    """Targets freed by ``a`` only and by ``b`` only, and the two-sided exact sign test (McNemar) p-value."""
-    from math import comb
-
-    only_a = sum(e[a]["success"] and not e[b]["success"] for e in episodes)
-    only_b = sum(e[b]["success"] and not e[a]["success"] for e in episodes)
-    k, m = min(only_a, only_b), only_a + only_b
-    p = min(1.0, 2 * sum(comb(m, i) for i in range(k + 1)) / 2**m) if m else 1.0
-    return {f"{a}_only": only_a, f"{b}_only": only_b, "sign_test_p": p}

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from epg.evaluation.push_gain import wilson
+from epg.evaluation.stats import wilson
 
 
 def _rate(k: int, n: int) -> dict:
@@ -70,7 +70,7 @@ def newcombe(k1: int, n1: int, k2: int, n2: int) -> tuple[float, float]:
 def push_gain(results: list[dict], with_push: str = "epg", without: str = "epg_no_push") -> dict:
     """Per object count: GSR with pushes minus GSR without, its interval, and the paired counts (the same targets:
     same scenes, same masks): freed only with pushes / lost only with pushes, with the exact sign-test p-value."""
-    from epg.evaluation.push_gain import paired_counts
+    from epg.evaluation.stats import paired_counts
 
     by = {}
     for r in results:

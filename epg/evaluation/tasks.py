@@ -38,7 +38,7 @@ import numpy as np
 from epg.evaluation.settings import EvalSettings
 from epg.execution import ExecutorSettings, run_ordered
 from epg.policy.decision import PushGraspPolicy
-from epg.policy.episodes import STILL_HEIGHT_M, mask_of
+from epg.policy.episodes import mask_of, unchanged
 from epg.policy.imagination import _sim_label_under
 from epg.sim.masks import mask_source
 
@@ -150,11 +150,6 @@ def target_episode(sim, policy: PushGraspPolicy, masks, obs, labels: np.ndarray,
 
 def min_mask_px(space) -> int:
     return max(1, round(MIN_MASK_M2 / space.pixel_size_m ** 2))
-
-
-def unchanged(before: np.ndarray, after: np.ndarray, tol_m: float = STILL_HEIGHT_M) -> bool:
-    """Whether an action (a push, a failed grasp) left the height map as it was (no pixel changed by ``tol_m``)."""
-    return bool(np.abs(after - before).max() < tol_m)
 
 
 def goal_round(ctx: Context, unit: Unit) -> dict:

@@ -33,6 +33,11 @@ STILL_OBJECT_M = 0.001  # a push after which no object's centre moved this much 
 STILL_HEIGHT_M = 0.002  # an action after which no height-map pixel changed by this much left the scene as it was
 
 
+def unchanged(before: np.ndarray, after: np.ndarray, tol_m: float = STILL_HEIGHT_M) -> bool:
+    """Whether an action (a push, a failed grasp) left the height map as it was (no pixel changed by ``tol_m``)."""
+    return bool(np.abs(after - before).max() < tol_m)
+
+
 @dataclass
 class Episode:
     """One target's push episode, as it stands before its next push."""

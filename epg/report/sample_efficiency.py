@@ -11,7 +11,7 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 
-from epg.evaluation.push_gain import wilson
+from epg.evaluation.stats import wilson
 from epg.report.evaluation import percent as _pct
 
 matplotlib.use("Agg")

@@ -13,6 +13,7 @@ since the lock was written are found by ``RENAMED``.
 from __future__ import annotations
 
 import argparse
+import copy
 import hashlib
 import re
 from pathlib import Path
@@ -42,7 +43,7 @@ def _param(params: dict, key: str):
         if not isinstance(node, dict) or part not in node:
             raise KeyError(f"params.yaml has no {key!r}")
         node = node[part]
-    return node
+    return copy.deepcopy(node)  # each stage its own copy: a shared object would be dumped as a YAML alias
 
 
 def relock(lock_path: Path = ROOT / "dvc.lock", dvc_yaml: Path = ROOT / "dvc.yaml",

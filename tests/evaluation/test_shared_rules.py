@@ -11,6 +11,7 @@ from epg.baselines.nets import BaselineNets
 from epg.baselines.network import QNetSettings
 from epg.baselines.policy import QGraspModule, QPushGraspPolicy
 from epg.policy.decision import PushGraspPolicy, best_target
+from epg.policy.episodes import unchanged
 from epg.policy.grasp_module import EPGGraspModule
 from epg.policy.grasping import best_grasp_in_mask
 from epg.sim.config import SimSettings
@@ -103,8 +104,9 @@ def test_the_stillness_thresholds_and_scene_seeds_have_one_definition_each():
 
 
 def _scene_targets_with_every_reset(env, pushnet, pushers, scene, n_objects, seed):
-    """The push-gain check's scene loop as it was, with a drop before listing the objects, before each target
-    and before each pusher: the reference for the loop that drops fewer times."""
+    """The push-gain check's scene loop as it was (futile pushes excluded, as there since), with a drop before
+    listing the objects, before each target and before each pusher: the reference for the loop that drops fewer
+    times."""
     scene_seed = seed + scene
     env.new_scene(n_objects, seed=scene_seed)
     out = []
@@ -123,11 +125,14 @@ def _scene_targets_with_every_reset(env, pushnet, pushers, scene, n_objects, see
                     record[name] = {"success": False, "pushes": []}
                     continue
             rng = np.random.default_rng([seed, scene, obj])
+            futile = frozenset()  # pushes that moved nothing are not repeated (as in the check's loop)
             while not ep.done:
-                choice = choose(ep, pushnet, rng)
+                choice = choose(ep, pushnet, rng, futile)
                 if choice is None:
                     break
+                before = ep.obs.height_m
                 env.push(ep, choice)
+                futile = futile | {choice.index} if unchanged(before, ep.obs.height_m) else frozenset()
             record[name] = {"success": bool(ep.before.success), "pushes": [(c.x, c.y, c.theta) for c, *_ in
                                                                             ep.history]}
         env.imagined.clear()
@@ -160,3 +165,52 @@ def test_the_push_gain_scenes_give_the_same_records_with_fewer_drops(tiny_checkp
             # one drop per object but the first, one per pusher but the first on each target (was 1 + 4 + 2 each)
             assert drops == 1 + 3 + len(now) * (len(pushers) - 1)
         assert any(t["record"]["pushnet"]["pushes"] for t in now)
+
+
+class _StillEnv:
+    """A bandit environment whose pushes never move anything (as ``PushEpisodes.push`` records a blocked push or
+    one that moved nothing: the same observation, reward 0, the episode goes on to its push limit)."""
+
+    def __init__(self, max_pushes: int):
+        from types import SimpleNamespace
+
+        self.max_pushes, self.scenes, self.imagined = max_pushes, 0, []
+        self.sim = SimpleNamespace(objects={1: None})
+        self.obs = SimpleNamespace(height_m=np.zeros((8, 8), np.float32))
+
+    def new_scene(self, n_objects=None, seed=None):
+        self.scenes += 1
+
+    def episode_for(self, obj):
+        from types import SimpleNamespace
+
+        from epg.policy.episodes import Episode
+
+        before = SimpleNamespace(success=False, score=0.1)
+        return Episode(obj, self.obs, np.ones((8, 8), np.int64), 1, before)
+
+    def push(self, ep, choice):
+        ep.history.append((choice, 0.0, ep.before, ep.obs.height_m))
+        ep.pushes += 1
+        ep.done = ep.pushes >= self.max_pushes
+
+
+def test_the_push_gain_check_does_not_repeat_a_push_that_moved_nothing():
+    """The check's pushers follow the evaluation's rule (``epg.evaluation.tasks.target_episode``): a push that left
+    the scene as it was is not chosen again until something moves. Without it a greedy PushNet, deterministic on
+    an unchanged scene, spent the rest of its pushes repeating it: in the default run's check 64 of the twin's 122
+    pushes (12 of EPG's 70) repeated the push before them, random pushes none."""
+    from epg.evaluation.push_gain import scene_targets
+    from epg.policy.pushing import PushChoice
+
+    seen = []
+
+    def greedy(ep, pushnet, rng, exclude=frozenset()):
+        seen.append(set(exclude))
+        best = next(i for i in [(0, 1, 1), (1, 2, 2), (2, 3, 3), (3, 4, 4)] if i not in exclude)
+        return PushChoice(0.0, 0.0, 0.0, best, 1.0)
+
+    out = scene_targets(_StillEnv(max_pushes=3), None, {"pushnet": greedy}, scene=0, n_objects=1)
+    pushes = out[0]["record"]["pushnet"]["pushes"]
+    assert len(pushes) == 3
+    assert seen == [set(), {(0, 1, 1)}, {(0, 1, 1), (1, 2, 2)}]

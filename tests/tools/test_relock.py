@@ -1,0 +1,29 @@
+"""epg-relock writes a dvc.lock that DVC itself would write: every stage's params spelled out in full."""
+
+from __future__ import annotations
+
+import yaml
+
+from epg.tools.relock import relock
+
+
+def test_stages_that_share_a_params_section_get_it_written_out_each(tmp_path):
+    """Two stages reading the same section: the lock must spell it out under each (a shared object had been dumped
+    as a YAML anchor and alias, ``&id001`` / ``*id001``, which DVC would rewrite on its next run)."""
+    from dvc.utils.serialize import dump_yaml
+
+    (tmp_path / "params.yaml").write_text("sim:\n  image_size: 128\n  rest_tol_m: 0.0005\n")
+    stage = {"cmd": "python -m x", "params": ["sim"], "outs": ["out"]}
+    (tmp_path / "dvc.yaml").write_text(yaml.safe_dump({"stages": {"a": stage, "b": {**stage, "outs": ["out2"]}}}))
+    old = {"schema": "2.0", "stages": {
+        "a": {"cmd": "python -m x", "outs": [{"path": "out", "md5": "0" * 32, "size": 1}]},
+        "b": {"cmd": "python -m x", "outs": [{"path": "out2", "md5": "1" * 32, "size": 1}]}}}
+    (tmp_path / "dvc.lock").write_text(yaml.safe_dump(old))
+    lock = relock(tmp_path / "dvc.lock", tmp_path / "dvc.yaml", tmp_path / "params.yaml")
+    dump_yaml(tmp_path / "new.lock", lock)
+    text = (tmp_path / "new.lock").read_text()
+    assert "&" not in text and "*" not in text, text
+    written = yaml.safe_load(text)["stages"]
+    for name, out in (("a", "out"), ("b", "out2")):
+        assert written[name]["params"]["params.yaml"]["sim"] == {"image_size": 128, "rest_tol_m": 0.0005}
+        assert written[name]["outs"][0]["path"] == out
