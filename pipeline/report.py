@@ -13,6 +13,7 @@ from epg.report.evaluation import (
     percent,
     push_gain_chart,
     push_gain_table,
+    pushnet_check_table,
     table_one,
     table_one_counts,
     table_order,
@@ -177,6 +178,16 @@ def main(argv: list[str] | None = None) -> None:
     else:
         md += ["(not computed: `push.max` is 0, so there is no run with pushes to compare)", ""]
     md += [
+        "## PushNet against random pushes (`train_push`'s push-gain check)",
+        "",
+        "Held-out scenes of test objects, targets whose first imagined grasp fails; from the same state, up to "
+        "`push.max` pushes by PushNet (its best candidate push) and by random candidate pushes, each until the "
+        "imagined grasp succeeds; a push that moved nothing is not chosen again. A PushNet that frees no more "
+        "targets than random pushes has not learned where to push.",
+        "",
+        pushnet_check_table({"EPG (C6)": sm["train_push"],
+                             "non-equivariant twin": row_metrics.get("twins/train_push", {})}),
+        "",
         "## Table II: clutter clearing (GSR and DR, %, without / with pushes)",
         "",
         table_two(_merged(ev, rows, "clearing"), list(es_clear["object_counts"]), registry, failed),

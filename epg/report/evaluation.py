@@ -182,3 +182,28 @@ def push_gain_table(gain: dict) -> str:
                      f"[{100 * v['ci95'][0]:+.0f}, {100 * v['ci95'][1]:+.0f}] | {v['only_with_push']} | "
                      f"{v['only_without_push']} | {v['sign_test_p']:.3g} |")
     return "\n".join(lines)
+
+
+def pushnet_check_table(checks: dict[str, dict]) -> str:
+    """train_push's push-gain check of each PushNet (``{label: the stage's metrics}``): targets freed by PushNet's
+    pushes and by random candidate pushes from the same states, Wilson 95 % intervals, the targets only one of
+    them freed and the two-sided sign test on those."""
+    from epg.evaluation.stats import wilson
+
+    def freed(m: dict, arm: str) -> str:
+        k, n = m[f"eval_successes_{arm}"], m["eval_targets"]
+        lo, hi = wilson(k, n)
+        return f"{k} ({100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}])"
+
+    lines = ["| PushNet | bandit steps | targets | freed by PushNet | freed by random pushes | only by PushNet | "
+             "only by random | sign test p | PushNet vs random |", "|---|---|---|---|---|---|---|---|---|"]
+    for label, m in checks.items():
+        if not m.get("eval_targets"):
+            lines.append(f"| {label} | {m.get('steps', '-')} | - | - | - | - | - | - | not run |")
+            continue
+        a, b = m["eval_successes_pushnet"], m["eval_successes_random"]
+        verdict = "ahead" if a > b else "behind" if a < b else "level"
+        lines.append(f"| {label} | {m.get('steps', '-')} | {m['eval_targets']} | {freed(m, 'pushnet')} | "
+                     f"{freed(m, 'random')} | {m['eval_pushnet_only']} | {m['eval_random_only']} | "
+                     f"{m['eval_sign_test_p']:.3g} | {verdict} |")
+    return "\n".join(lines)

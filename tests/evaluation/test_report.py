@@ -154,3 +154,20 @@ def test_the_study_page_reads_every_training_it_names_and_draws_the_curve(tmp_pa
     assert (tmp_path / "study" / "figures" / "sample_efficiency.png").stat().st_size > 0
     rows = (tmp_path / "study" / "figures" / "sample_efficiency.csv").read_text().splitlines()
     assert len(rows) == 1 + len(STUDY_LABELS) + 1
+
+
+def test_the_report_tables_each_pushnets_check_against_random_pushes():
+    """train_push's push-gain check, from the stages' metrics: freed targets with Wilson intervals for PushNet and
+    random pushes, the targets only one of them freed, and the sign test; a net whose check did not run says so."""
+    from epg.report.evaluation import pushnet_check_table
+
+    epg = {"eval_targets": 40, "eval_successes_pushnet": 32, "eval_successes_random": 27, "eval_successes_none": 0,
+           "eval_pushnet_only": 8, "eval_random_only": 3, "eval_sign_test_p": 0.2265625, "steps": 900}
+    twin = {**epg, "eval_successes_pushnet": 21, "eval_successes_random": 30, "eval_pushnet_only": 4,
+            "eval_random_only": 13, "eval_sign_test_p": 0.049041748046875}
+    text = pushnet_check_table({"EPG (C6)": epg, "twin": twin, "other": {"steps": 900}})
+    lines = text.splitlines()
+    assert lines[2].startswith("| EPG (C6) | 900 | 40 | 32 (80.0 % [65.2, 89.5]) | 27 (67.5 % [52.0, 79.9]) | 8 | 3 |")
+    assert "| 0.227 | ahead |" in lines[2]
+    assert "| twin | 900 | 40 | 21 (52.5 % " in lines[3] and "| 0.049 | behind |" in lines[3]
+    assert lines[4] == "| other | 900 | - | - | - | - | - | - | not run |"
