@@ -198,7 +198,7 @@ def pushnet_check_table(checks: dict[str, dict]) -> str:
     lines = ["| PushNet | bandit steps | targets | freed by PushNet | freed by random pushes | only by PushNet | "
              "only by random | sign test p | PushNet vs random |", "|---|---|---|---|---|---|---|---|---|"]
     for label, m in checks.items():
-        if not m.get("eval_targets"):
+        if not m.get("eval_targets") or "eval_successes_pushnet" not in m:  # not run, or push.max = 0
             lines.append(f"| {label} | {m.get('steps', '-')} | - | - | - | - | - | - | not run |")
             continue
         a, b = m["eval_successes_pushnet"], m["eval_successes_random"]

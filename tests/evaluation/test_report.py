@@ -165,9 +165,11 @@ def test_the_report_tables_each_pushnets_check_against_random_pushes():
            "eval_pushnet_only": 8, "eval_random_only": 3, "eval_sign_test_p": 0.2265625, "steps": 900}
     twin = {**epg, "eval_successes_pushnet": 21, "eval_successes_random": 30, "eval_pushnet_only": 4,
             "eval_random_only": 13, "eval_sign_test_p": 0.049041748046875}
-    text = pushnet_check_table({"EPG (C6)": epg, "twin": twin, "other": {"steps": 900}})
+    no_push = {"eval_targets": 40, "eval_successes_none": 0, "eval_success_none": 0.0, "steps": 0}  # push.max=0
+    text = pushnet_check_table({"EPG (C6)": epg, "twin": twin, "other": {"steps": 900}, "never": no_push})
     lines = text.splitlines()
     assert lines[2].startswith("| EPG (C6) | 900 | 40 | 32 (80.0 % [65.2, 89.5]) | 27 (67.5 % [52.0, 79.9]) | 8 | 3 |")
     assert "| 0.227 | ahead |" in lines[2]
     assert "| twin | 900 | 40 | 21 (52.5 % " in lines[3] and "| 0.049 | behind |" in lines[3]
     assert lines[4] == "| other | 900 | - | - | - | - | - | - | not run |"
+    assert lines[5] == "| never | 0 | - | - | - | - | - | - | not run |"  # push.max=0: no pusher was checked

@@ -168,13 +168,14 @@ def test_the_push_gain_scenes_give_the_same_records_with_fewer_drops(tiny_checkp
 
 
 class _StillEnv:
-    """A bandit environment whose pushes never move anything (as ``PushEpisodes.push`` records a blocked push or
-    one that moved nothing: the same observation, reward 0, the episode goes on to its push limit)."""
+    """A bandit environment whose pushes move nothing (as ``PushEpisodes.push`` records a blocked push or one that
+    moved nothing: the same observation, reward 0, the episode goes on to its push limit), except the pushes
+    numbered in ``moving`` (1 = the first), after which the height map has changed."""
 
-    def __init__(self, max_pushes: int):
+    def __init__(self, max_pushes: int, moving: tuple[int, ...] = ()):
         from types import SimpleNamespace
 
-        self.max_pushes, self.scenes, self.imagined = max_pushes, 0, []
+        self.max_pushes, self.moving, self.scenes, self.imagined = max_pushes, moving, 0, []
         self.sim = SimpleNamespace(objects={1: None})
         self.obs = SimpleNamespace(height_m=np.zeros((8, 8), np.float32))
 
@@ -190,27 +191,74 @@ class _StillEnv:
         return Episode(obj, self.obs, np.ones((8, 8), np.int64), 1, before)
 
     def push(self, ep, choice):
+        from types import SimpleNamespace
+
         ep.history.append((choice, 0.0, ep.before, ep.obs.height_m))
         ep.pushes += 1
+        if ep.pushes in self.moving:
+            ep.obs = SimpleNamespace(height_m=ep.obs.height_m + 0.01)  # something moved: a new observation
         ep.done = ep.pushes >= self.max_pushes
+
+
+def _greedy(seen: list, order: list):
+    """A pusher that records what it was told to exclude and takes the first push of ``order`` not excluded."""
+    from epg.policy.pushing import PushChoice
+
+    def choose(ep, pushnet, rng, exclude=frozenset()):
+        seen.append(set(exclude))
+        best = next((i for i in order if i not in exclude), None)
+        return None if best is None else PushChoice(0.0, 0.0, 0.0, best, 1.0)
+    return choose
 
 
 def test_the_push_gain_check_does_not_repeat_a_push_that_moved_nothing():
     """The check's pushers follow the evaluation's rule (``epg.evaluation.tasks.target_episode``): a push that left
     the scene as it was is not chosen again until something moves. Without it a greedy PushNet, deterministic on
-    an unchanged scene, spent the rest of its pushes repeating it: in the default run's check 64 of the twin's 122
+    an unchanged scene, spent the rest of its pushes repeating it: in the default run's check 57 of the twin's 129
     pushes (12 of EPG's 70) repeated the push before them, random pushes none."""
     from epg.evaluation.push_gain import scene_targets
-    from epg.policy.pushing import PushChoice
 
+    order = [(0, 1, 1), (1, 2, 2), (2, 3, 3), (3, 4, 4)]
     seen = []
-
-    def greedy(ep, pushnet, rng, exclude=frozenset()):
-        seen.append(set(exclude))
-        best = next(i for i in [(0, 1, 1), (1, 2, 2), (2, 3, 3), (3, 4, 4)] if i not in exclude)
-        return PushChoice(0.0, 0.0, 0.0, best, 1.0)
-
-    out = scene_targets(_StillEnv(max_pushes=3), None, {"pushnet": greedy}, scene=0, n_objects=1)
-    pushes = out[0]["record"]["pushnet"]["pushes"]
-    assert len(pushes) == 3
+    out = scene_targets(_StillEnv(max_pushes=3), None, {"pushnet": _greedy(seen, order)}, scene=0, n_objects=1)
+    assert len(out[0]["record"]["pushnet"]["pushes"]) == 3
     assert seen == [set(), {(0, 1, 1)}, {(0, 1, 1), (1, 2, 2)}]
+    # a push that moved something clears the exclusions: the scene is new, so every push is worth trying again
+    seen = []
+    scene_targets(_StillEnv(max_pushes=4, moving=(2,)), None, {"pushnet": _greedy(seen, order)}, 0, 1)
+    assert seen == [set(), {(0, 1, 1)}, set(), {(0, 1, 1)}]
+    # every candidate excluded: the episode ends there, before its push limit
+    seen = []
+    out = scene_targets(_StillEnv(max_pushes=5), None, {"pushnet": _greedy(seen, order[:2])}, 0, 1)
+    assert len(out[0]["record"]["pushnet"]["pushes"]) == 2 and len(seen) == 3
+
+
+def test_the_checks_pushers_never_choose_an_excluded_push():
+    """``random_pusher`` and ``pushnet_pusher`` take ``exclude`` off their candidates: PushNet's best push when it
+    is not excluded, another when it is; random pushes only ever the one candidate left."""
+    from types import SimpleNamespace
+
+    from epg.evaluation.push_gain import pushnet_pusher, random_pusher
+    from epg.policy.pushing import push_candidates
+
+    height, labels = _scene()
+    ep = SimpleNamespace(obs=SimpleNamespace(height_m=height), labels=labels, target=2)
+    cands = push_candidates(height, labels == 2, SPACE, 0.1, reach_m=0.12)
+    idx = [tuple(int(v) for v in i) for i in np.argwhere(cands)]
+    assert len(idx) > 2
+    peak = idx[len(idx) // 2]
+
+    class PeakNet(torch.nn.Module):
+        def forward(self, height, target_mask, labels, target_id):
+            q = torch.zeros(1, SPACE.n_push, *height.shape[-2:])
+            q[0, peak[0], peak[1], peak[2]] = 1.0
+            return q
+
+    greedy = pushnet_pusher(SPACE, 0.1, 0.12)
+    rng = np.random.default_rng(0)
+    assert greedy(ep, PeakNet(), rng).index == peak
+    assert greedy(ep, PeakNet(), rng, frozenset({peak})).index != peak
+    rand = random_pusher(SPACE, 0.1, 0.12)
+    for seed in range(5):
+        assert rand(ep, None, np.random.default_rng(seed), frozenset(idx[1:])).index == idx[0]
+    assert rand(ep, None, rng, frozenset(idx)) is None
