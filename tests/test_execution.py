@@ -63,7 +63,9 @@ def test_a_ray_task_that_raises_is_not_retried(tmp_path, local_ray):
 
 def test_a_ray_task_lost_with_its_worker_is_rerun(busy_ray_worker, fresh_ray):
     # a Ray of its own (after the tests that share one): on warm workers the survivor runs every task before the
-    # killed worker's replacement is up, so the two-at-a-time check below would see no overlap
+    # killed worker's replacement is up, so the two-at-a-time check below would see no overlap. Twelve tasks (7 s
+    # one by one) leave the replacement time to start on a busy machine: with six, the survivor once ran them all
+    # while the replacement started (a CI-like run on 2 cores)
     killed = []
 
     def kill_a_busy_worker():
@@ -76,9 +78,9 @@ def test_a_ray_task_lost_with_its_worker_is_rerun(busy_ray_worker, fresh_ray):
             time.sleep(0.05)
 
     threading.Thread(target=kill_a_busy_worker, daemon=True).start()
-    out = list(run_ordered(_slow_task, range(6), 2, _init, (0,), ExecutorSettings(kind="ray", max_retries=2)))
+    out = list(run_ordered(_slow_task, range(12), 2, _init, (0,), ExecutorSettings(kind="ray", max_retries=2)))
     assert killed, "no Ray worker was seen running a task"
-    assert [i for i, *_ in out] == list(range(6))  # every task, once, in order: the lost one was rerun
+    assert [i for i, *_ in out] == list(range(12))  # every task, once, in order: the lost one was rerun
     # two workers: some two tasks ran at the same time (one worker, even a restarted one, runs them one by one)
     assert any(a[2] < b[3] and b[2] < a[3] for a, b in combinations(out, 2))
 
