@@ -132,53 +132,66 @@ def _param_changes(repo: Path) -> dict:
     return out
 
 
+KEY_RERUNS = [(("train_critic", "lr"), {"train_critic", "train_critic_twin"}),
+              (("train_grasp", "epochs"), {"train_grasp", "train_grasp_twin"} | STUDY),
+              (("model", "equivariant"), {"train_grasp", "train_critic"} | TWINS
+               | BANDITS | STUDY),
+              (("sim", "image_size"), {"collect", "train_grasp", "train_critic"} | TWINS
+               | BANDITS | BASELINES | EVALUATE | STUDY),
+              (("push", "max"), BANDITS | EVALUATE),
+              (("push", "tau"), EVALUATE),
+              (("push", "twin_rotations"), BANDITS),
+              # later stages read the crop from CriticNet's checkpoint
+              (("train_critic", "crop_px"), {"train_critic", "train_critic_twin"}),
+              (("evaluate", "constrained_iterations"), CONSTRAINED),
+              (("evaluate", "clearing_max_failures"), CLEARING),
+              (("baselines", "steps"), BASELINES),
+              (("baselines", "mixed_push_steps"), {"train_push_wang_grasp"}),
+              # the rows that grasp with a baseline's Q read its threshold from the
+              # checkpoint (calibrated by the training, which reads this key)
+              (("baselines", "grasp_q_threshold"), BASELINES),
+              (("baselines", "calibration_success"), BASELINES),
+              (("evaluate", "workers"), set()),
+              (("collect", "workers"), set()),  # the store does not depend on it
+              (("collect", "n_scenes"), {"collect"})]
+
+
 @pytest.fixture(scope="module")
-def keys_repo(tmp_path_factory):
-    """One repository copy and its `dvc status` before any edit, shared by every key below: each test edits
-    params.yaml, runs `dvc status` once and puts the committed params.yaml back (a repository and a status per key
-    took two `dvc` runs and a git commit each)."""
+def key_changes(tmp_path_factory):
+    """The params each stage sees changed by `dvc status`, before and after one edit of every key of KEY_RERUNS at
+    once, with the size renamed and a section no stage reads added: one repository copy and two `dvc` runs for all
+    keys (a `dvc status` per key took 4-5 s each). DVC names each changed key a stage tracks (``push.max``), or the
+    section where a stage tracks a whole one (``sim``), so every key's stages can be read off one status."""
     repo = _repo_copy(tmp_path_factory.mktemp("keys"))
-    return repo, _param_changes(repo)
-
-
-@pytest.mark.parametrize("key, reruns", [(("train_critic", "lr"), {"train_critic", "train_critic_twin"}),
-                                         (("train_grasp", "epochs"), {"train_grasp", "train_grasp_twin"} | STUDY),
-                                         (("model", "equivariant"), {"train_grasp", "train_critic"} | TWINS
-                                          | BANDITS | STUDY),
-                                         (("sim", "image_size"), {"collect", "train_grasp", "train_critic"} | TWINS
-                                          | BANDITS | BASELINES | EVALUATE | STUDY),
-                                         (("push", "max"), BANDITS | EVALUATE),
-                                         (("push", "tau"), EVALUATE),
-                                         (("push", "twin_rotations"), BANDITS),
-                                         # later stages read the crop from CriticNet's checkpoint
-                                         (("train_critic", "crop_px"), {"train_critic", "train_critic_twin"}),
-                                         (("evaluate", "constrained_iterations"), CONSTRAINED),
-                                         (("evaluate", "clearing_max_failures"), CLEARING),
-                                         (("baselines", "steps"), BASELINES),
-                                         (("baselines", "mixed_push_steps"), {"train_push_wang_grasp"}),
-                                         # the rows that grasp with a baseline's Q read its threshold from the
-                                         # checkpoint (calibrated by the training, which reads this key)
-                                         (("baselines", "grasp_q_threshold"), BASELINES),
-                                         (("baselines", "calibration_success"), BASELINES),
-                                         (("evaluate", "workers"), set()),
-                                         (("collect", "workers"), set()),  # the store does not depend on it
-                                         (("collect", "n_scenes"), {"collect"})])
-def test_a_stage_depends_only_on_the_keys_it_reads(keys_repo, key, reruns):
-    repo, before = keys_repo
-    committed = (repo / "params.yaml").read_text()
-    params = yaml.safe_load(committed)
-    value = params[key[0]][key[1]]
-    params[key[0]][key[1]] = (not value) if isinstance(value, bool) else value * 2 + 1
+    before = _param_changes(repo)
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    for (sec, name), _ in KEY_RERUNS:
+        value = params[sec][name]
+        params[sec][name] = (not value) if isinstance(value, bool) else value * 2 + 1
     # neither the name of the size nor a section no stage reads may rerun anything by itself
     params["profile"] = "renamed"
     params["not_a_section"] = {"rounds": 7}
     (repo / "params.yaml").write_text(yaml.safe_dump(params))
-    try:
-        after = _param_changes(repo)
-    finally:  # the next key's edit starts from the committed params again
-        (repo / "params.yaml").write_text(committed)
-    changed = {s for s in set(before) | set(after) if before.get(s) != after.get(s)}
-    assert changed == reruns, (before, after)
+    return before, _param_changes(repo)
+
+
+def _reads(changes: dict, key: tuple[str, str]) -> bool:
+    return ".".join(key) in changes or key[0] in changes
+
+
+def test_neither_the_size_name_nor_an_unread_section_reruns_anything(key_changes):
+    before, after = key_changes
+    assert after and not any(k.split(".")[0] in ("profile", "not_a_section") for ch in after.values() for k in ch)
+    # every key DVC reports changed is one of the edited keys (or its section): nothing else moved
+    edited = {".".join(k) for k, _ in KEY_RERUNS} | {k[0] for k, _ in KEY_RERUNS}
+    assert {k for s, ch in after.items() for k in ch if k not in before.get(s, {})} <= edited
+
+
+@pytest.mark.parametrize("key, reruns", KEY_RERUNS)
+def test_a_stage_depends_only_on_the_keys_it_reads(key_changes, key, reruns):
+    before, after = key_changes
+    changed = {s for s, ch in after.items() if _reads(ch, key) and not _reads(before.get(s, {}), key)}
+    assert changed == reruns, {s: after[s] for s in changed ^ reruns}
 
 
 def _plain(value):

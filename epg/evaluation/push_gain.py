@@ -15,31 +15,30 @@ import numpy as np
 from tqdm import tqdm
 
 from epg.evaluation.stats import paired_counts, wilson
-from epg.policy.episodes import Episode, PushEpisodes, unchanged
+from epg.policy.episodes import Episode, PushEpisodes
 from epg.policy.pushing import choose_push, push_candidates, push_q_maps
 
 PUSH_GAIN_SCENES_SEED = 515151  # train_push's push-gain check: held-out scenes, never the training scenes (those draw
 # seeds from the stage's generator), never the evaluation tables' (epg.evaluation.tasks.TABLE_SCENES_SEED)
 
 
-def _candidates(ep: Episode, space, push_distance_m: float, reach_m: float, exclude) -> np.ndarray:
-    cands = push_candidates(ep.obs.height_m, ep.labels == ep.target, space, push_distance_m, reach_m=reach_m)
-    for k, r, c in exclude:
-        cands[k, r, c] = False
-    return cands
+def _candidates(ep: Episode, space, push_distance_m: float, reach_m: float) -> np.ndarray:
+    """The episode's candidate pushes, less those that moved nothing on this scene (``Episode.futile``)."""
+    return push_candidates(ep.obs.height_m, ep.labels == ep.target, space, push_distance_m, reach_m=reach_m,
+                           exclude=ep.futile)
 
 
 def random_pusher(space, push_distance_m: float, reach_m: float) -> Callable:
-    """A uniformly random candidate push; ``exclude``: push-map indices not to choose (see ``scene_targets``)."""
-    def choose(ep: Episode, pushnet_unused, rng, exclude=frozenset()):
-        return choose_push(None, _candidates(ep, space, push_distance_m, reach_m, exclude), space, 1.0, rng)
+    """A uniformly random candidate push (never one that moved nothing on this scene: ``Episode.futile``)."""
+    def choose(ep: Episode, pushnet_unused, rng):
+        return choose_push(None, _candidates(ep, space, push_distance_m, reach_m), space, 1.0, rng)
     return choose
 
 
 def pushnet_pusher(space, push_distance_m: float, reach_m: float) -> Callable:
-    """PushNet's best candidate push; ``exclude``: push-map indices not to choose (see ``scene_targets``)."""
-    def choose(ep: Episode, pushnet, rng, exclude=frozenset()):
-        cands = _candidates(ep, space, push_distance_m, reach_m, exclude)
+    """PushNet's best candidate push (never one that moved nothing on this scene: ``Episode.futile``)."""
+    def choose(ep: Episode, pushnet, rng):
+        cands = _candidates(ep, space, push_distance_m, reach_m)
         q = push_q_maps(pushnet, ep.obs.height_m, ep.labels, ep.target)
         return choose_push(q, cands, space, 0.0, rng)
     return choose
@@ -75,16 +74,13 @@ def scene_targets(env: PushEpisodes, pushnet, pushers: dict[str, Callable], scen
                     record[name] = {"success": False, "pushes": []}
                     continue
             rng = np.random.default_rng([seed, scene, obj])
-            # as the evaluation's rule does (epg.evaluation.tasks.target_episode): a push that left this very scene
-            # as it was is not chosen again until something moves (a greedy PushNet would repeat it to the limit)
-            futile: frozenset = frozenset()
+            # as the evaluation's rule does, a push that left this very scene as it was is not chosen again until
+            # something moves (``Episode.futile``: a greedy PushNet would repeat it to the limit)
             while not ep.done:
-                choice = choose(ep, pushnet, rng, futile)
+                choice = choose(ep, pushnet, rng)
                 if choice is None:
                     break
-                before = ep.obs.height_m
                 env.push(ep, choice)
-                futile = futile | {choice.index} if unchanged(before, ep.obs.height_m) else frozenset()
             record[name] = {"success": bool(ep.before.success), "pushes": [(c.x, c.y, c.theta) for c, *_ in
                                                                             ep.history]}
             if picture is not None and ep.history and drawn[name] < n_pictures:

@@ -38,7 +38,7 @@ import numpy as np
 from epg.evaluation.settings import EvalSettings
 from epg.execution import ExecutorSettings, run_ordered
 from epg.policy.decision import PushGraspPolicy
-from epg.policy.episodes import mask_of, unchanged
+from epg.policy.episodes import futile_after, mask_of, unchanged
 from epg.policy.imagination import _sim_label_under
 from epg.sim.masks import mask_source
 
@@ -122,7 +122,7 @@ def target_episode(sim, policy: PushGraspPolicy, masks, obs, labels: np.ndarray,
     start = (obs.height_m, labels, mask_of(labels, obs.label, obj))
     pushes: list[tuple[float, float, float]] = []
     first_score = None
-    futile: set = set()  # pushes that left this very scene unchanged: not chosen again until something moves
+    futile: frozenset = frozenset()  # pushes that left this very scene as it was (see ``futile_after``)
     while True:
         target = 0 if obj not in sim.objects or obj in sim.outside_workspace() else mask_of(labels, obs.label, obj)
         d = policy.decide(obs.height_m, labels, target, len(pushes), futile)
@@ -138,7 +138,7 @@ def target_episode(sim, policy: PushGraspPolicy, masks, obs, labels: np.ndarray,
         sim.push(d.push.x, d.push.y, d.push.theta, obs=obs)
         pushes.append((d.push.x, d.push.y, d.push.theta))
         before, obs = obs.height_m, sim.observe()
-        futile = futile | {d.push.index} if unchanged(before, obs.height_m) else set()
+        futile = futile_after(futile, d.push.index, before, obs.height_m)
         labels = masks.labels(obs)
     out.update(object=obj, pushes=len(pushes), actions=len(pushes) + out["grasps"], score_first=first_score,
                score_last=d.score)
@@ -189,7 +189,7 @@ def clearing_round(ctx: Context, unit: Unit) -> dict:
     start = sim.observe().height_m if unit.trace else None
     c = dict(objects=n, removed=0, grasps=0, successes=0, pushes=0, fallen=0, actions=0)
     fails = since_grasp = 0
-    futile: set = set()
+    futile: frozenset = frozenset()
     failed_here: set = set()  # masks whose grasp just failed on this very scene: not chosen again until it changes
     end = "action limit"
     while c["actions"] < es.clearing_actions_per_object * n:
@@ -216,11 +216,11 @@ def clearing_round(ctx: Context, unit: Unit) -> dict:
             sim.push(d.push.x, d.push.y, d.push.theta, obs=obs)
             c["pushes"] += 1
             since_grasp += 1
-            futile = futile | {d.push.index} if unchanged(obs.height_m, sim.observe().height_m) else set()
+            futile = futile_after(futile, d.push.index, obs.height_m, sim.observe().height_m)
             continue
         r = sim.grasp(d.grasp.x, d.grasp.y, d.grasp.theta, target=None, obs=obs, execute=True)
         c["grasps"] += 1
-        since_grasp, futile = 0, set()
+        since_grasp, futile = 0, frozenset()
         # a failed grasp that left the scene as it was would be chosen again and fail again (the rule is
         # deterministic): that mask waits until something in the scene moves
         failed_here = failed_here | {target} if not r.success and unchanged(obs.height_m, sim.observe().height_m) \

@@ -67,9 +67,8 @@ class PushGraspPolicy:
             return Decision("grasp", "score >= tau", choice, score)
         if self.pushnet is None or pushes_done >= self.max_pushes:
             return Decision("grasp", "push limit", choice, score)
-        cands = push_candidates(height, labels == target, self.space, self.push_distance_m, reach_m=self.reach_m)
-        for k, r, c in exclude:
-            cands[k, r, c] = False
+        cands = push_candidates(height, labels == target, self.space, self.push_distance_m, reach_m=self.reach_m,
+                                exclude=exclude)
         if not cands.any():
             return Decision("grasp", "no push candidate", choice, score)
         q = push_q_maps(self.pushnet, height, labels, target)

@@ -38,6 +38,16 @@ def unchanged(before: np.ndarray, after: np.ndarray, tol_m: float = STILL_HEIGHT
     return bool(np.abs(after - before).max() < tol_m)
 
 
+def futile_after(futile: frozenset, push_index: tuple[int, int, int], before: np.ndarray,
+                 after: np.ndarray) -> frozenset:
+    """The pushes not to choose again after ``push_index`` took height map ``before`` to ``after``: ``futile`` and
+    this push if it left the scene as it was, none once something moved. Every rule that chooses pushes (the bandit,
+    the push-gain check, the evaluation) passes them to ``push_candidates(exclude=...)``: the rules are
+    deterministic on an unchanged scene, so a greedy one would otherwise repeat a push that moved nothing to its
+    limit."""
+    return futile | {push_index} if unchanged(before, after) else frozenset()
+
+
 @dataclass
 class Episode:
     """One target's push episode, as it stands before its next push."""
@@ -51,6 +61,7 @@ class Episode:
     done: bool = False
     history: list = field(default_factory=list)  # (PushChoice, reward, ImaginedGrasp after, height after) per push
     start: tuple = ()  # (height, labels, target) before the first push, for pictures
+    futile: frozenset = frozenset()  # pushes that left the current scene as it was (see ``futile_after``)
 
     def __post_init__(self) -> None:
         if not self.start:
@@ -148,6 +159,7 @@ class PushEpisodes:
         reward = push_reward(ep.before, after)
         transition = Transition(ep.obs.height_m, ep.labels, ep.target, choice.index, reward)
         ep.history.append((choice, reward, after, obs.height_m))
+        ep.futile = futile_after(ep.futile, choice.index, ep.obs.height_m, obs.height_m)
         ep.pushes += 1
         ep.obs, ep.labels, ep.target, ep.before = obs, labels, target, after
         ep.done = after.success or not target or ep.pushes >= self.max_pushes

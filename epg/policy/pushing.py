@@ -33,8 +33,12 @@ class PushChoice:
 
 
 def push_candidates(height: np.ndarray, target_mask: np.ndarray, space: ActionSpace, push_distance_m: float,
-                    clearance_m: float = 0.014, reach_m: float = 0.12) -> np.ndarray:
-    """(n_push, H, W) bool: pushes that start on free table near the target and run into some object."""
+                    clearance_m: float = 0.014, reach_m: float = 0.12,
+                    exclude: set | frozenset = frozenset()) -> np.ndarray:
+    """(n_push, H, W) bool: pushes that start on free table near the target and run into some object.
+
+    ``exclude``: push-map indices (channel, row, col) that are never candidates, e.g. pushes that were just tried on
+    this very scene and moved nothing (``epg.policy.episodes.futile_after``)."""
     occupied = (height > FREE_HEIGHT_M).astype(np.uint8)
     px = space.pixel_size_m
     r_clear = max(1, int(np.ceil(clearance_m / px)))
@@ -55,6 +59,8 @@ def push_candidates(height: np.ndarray, target_mask: np.ndarray, space: ActionSp
         # hits[r, c] = any over the path's pixels t of hit_area[r + sr_t, c + sc_t]: a dilation by the path
         out[k] = start_ok & cv2.dilate(hit_area, _path_kernel(float(space.push_index_to_angle(k)), n_steps),
                                        borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
+    for k, r, c in exclude:
+        out[k, r, c] = False
     return out
 
 

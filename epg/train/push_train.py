@@ -37,13 +37,15 @@ def train_push(env: PushEpisodes, learner: PushLearner, critic: CriticFineTuner,
                 raise ValueError("push.max = 0 means never push: there is nothing for train_push to learn")
         step = len(history)
         eps = settings.epsilon(step)
+        # as in the evaluation's rule, a push that moved nothing is not chosen again on the same scene (greedy
+        # steps would otherwise repeat it, each one a wasted sample of the same pixel)
         cands = push_candidates(ep.obs.height_m, ep.labels == ep.target, space, push_distance_m,
-                                reach_m=settings.reach_m)
+                                reach_m=settings.reach_m, exclude=ep.futile)
         # PushNet's maps only for a greedy choice (exploration draws the same way without them)
         choice = choose_push(lambda e=ep: push_q_maps(learner.net, e.obs.height_m, e.labels, e.target), cands, space,
                              eps, rng)
         if choice is None:
-            ep.done, skipped = True, skipped + 1  # no push start near the target touches anything
+            ep.done, skipped = True, skipped + 1  # no push start near the target touches anything (or moved it)
             if skipped > MAX_SKIPPED + len(history):
                 raise RuntimeError(f"train_push: {skipped} targets in a row had no candidate push "
                                    f"(push.reach_m={settings.reach_m} too small?)")

@@ -11,7 +11,6 @@ from epg.baselines.nets import BaselineNets
 from epg.baselines.network import QNetSettings
 from epg.baselines.policy import QGraspModule, QPushGraspPolicy
 from epg.policy.decision import PushGraspPolicy, best_target
-from epg.policy.episodes import unchanged
 from epg.policy.grasp_module import EPGGraspModule
 from epg.policy.grasping import best_grasp_in_mask
 from epg.sim.config import SimSettings
@@ -125,14 +124,11 @@ def _scene_targets_with_every_reset(env, pushnet, pushers, scene, n_objects, see
                     record[name] = {"success": False, "pushes": []}
                     continue
             rng = np.random.default_rng([seed, scene, obj])
-            futile = frozenset()  # pushes that moved nothing are not repeated (as in the check's loop)
-            while not ep.done:
-                choice = choose(ep, pushnet, rng, futile)
+            while not ep.done:  # pushes that moved nothing are not repeated (the episode's ``futile``)
+                choice = choose(ep, pushnet, rng)
                 if choice is None:
                     break
-                before = ep.obs.height_m
                 env.push(ep, choice)
-                futile = futile | {choice.index} if unchanged(before, ep.obs.height_m) else frozenset()
             record[name] = {"success": bool(ep.before.success), "pushes": [(c.x, c.y, c.theta) for c, *_ in
                                                                             ep.history]}
         env.imagined.clear()
@@ -193,18 +189,23 @@ class _StillEnv:
     def push(self, ep, choice):
         from types import SimpleNamespace
 
+        from epg.policy.episodes import futile_after
+
         ep.history.append((choice, 0.0, ep.before, ep.obs.height_m))
         ep.pushes += 1
+        before = ep.obs.height_m
         if ep.pushes in self.moving:
             ep.obs = SimpleNamespace(height_m=ep.obs.height_m + 0.01)  # something moved: a new observation
+        ep.futile = futile_after(ep.futile, choice.index, before, ep.obs.height_m)  # as PushEpisodes._record
         ep.done = ep.pushes >= self.max_pushes
 
 
 def _greedy(seen: list, order: list):
-    """A pusher that records what it was told to exclude and takes the first push of ``order`` not excluded."""
+    """A pusher that records the episode's exclusions and takes the first push of ``order`` not excluded."""
     from epg.policy.pushing import PushChoice
 
-    def choose(ep, pushnet, rng, exclude=frozenset()):
+    def choose(ep, pushnet, rng):
+        exclude = ep.futile
         seen.append(set(exclude))
         best = next((i for i in order if i not in exclude), None)
         return None if best is None else PushChoice(0.0, 0.0, 0.0, best, 1.0)
@@ -234,15 +235,15 @@ def test_the_push_gain_check_does_not_repeat_a_push_that_moved_nothing():
 
 
 def test_the_checks_pushers_never_choose_an_excluded_push():
-    """``random_pusher`` and ``pushnet_pusher`` take ``exclude`` off their candidates: PushNet's best push when it
-    is not excluded, another when it is; random pushes only ever the one candidate left."""
+    """``random_pusher`` and ``pushnet_pusher`` take the episode's ``futile`` pushes off their candidates: PushNet's
+    best push when it is not excluded, another when it is; random pushes only ever the one candidate left."""
     from types import SimpleNamespace
 
     from epg.evaluation.push_gain import pushnet_pusher, random_pusher
     from epg.policy.pushing import push_candidates
 
     height, labels = _scene()
-    ep = SimpleNamespace(obs=SimpleNamespace(height_m=height), labels=labels, target=2)
+    ep = SimpleNamespace(obs=SimpleNamespace(height_m=height), labels=labels, target=2, futile=frozenset())
     cands = push_candidates(height, labels == 2, SPACE, 0.1, reach_m=0.12)
     idx = [tuple(int(v) for v in i) for i in np.argwhere(cands)]
     assert len(idx) > 2
@@ -257,8 +258,61 @@ def test_the_checks_pushers_never_choose_an_excluded_push():
     greedy = pushnet_pusher(SPACE, 0.1, 0.12)
     rng = np.random.default_rng(0)
     assert greedy(ep, PeakNet(), rng).index == peak
-    assert greedy(ep, PeakNet(), rng, frozenset({peak})).index != peak
+    ep.futile = frozenset({peak})
+    assert greedy(ep, PeakNet(), rng).index != peak
     rand = random_pusher(SPACE, 0.1, 0.12)
+    ep.futile = frozenset(idx[1:])
     for seed in range(5):
-        assert rand(ep, None, np.random.default_rng(seed), frozenset(idx[1:])).index == idx[0]
-    assert rand(ep, None, rng, frozenset(idx)) is None
+        assert rand(ep, None, np.random.default_rng(seed)).index == idx[0]
+    ep.futile = frozenset(idx)
+    assert rand(ep, None, rng) is None
+
+
+def test_the_bandit_never_chooses_again_a_push_that_moved_nothing():
+    """``epg.train.push_train.train_push`` keeps ``Episode.futile`` off its candidates, as the evaluation does: a
+    greedy step on an unchanged scene would otherwise repeat its last push, one wasted sample after another."""
+    from types import SimpleNamespace
+
+    from epg.policy.episodes import Episode, Transition, futile_after
+    from epg.policy.pushing import push_candidates
+    from epg.train.push_settings import PushSettings
+    from epg.train.push_train import train_push
+
+    height, labels = _scene()
+    peak_first = np.argwhere(push_candidates(height, labels == 2, SPACE, 0.1))
+
+    class RankedNet(torch.nn.Module):
+        """Q falls along the candidates' order: a greedy choice takes the first one not excluded."""
+
+        def forward(self, height, target_mask, labels, target_id):
+            q = torch.zeros(1, SPACE.n_push, *height.shape[-2:])
+            for i, (k, r, c) in enumerate(peak_first):
+                q[0, k, r, c] = 1.0 - i / len(peak_first)
+            return q
+
+    class StillEnv:
+        """Every push moves nothing (``PushEpisodes`` keeps the same observation and updates ``futile``)."""
+
+        sim = SimpleNamespace(space=SPACE)
+        imagined: list = []
+
+        def next_episode(self):
+            return Episode(1, SimpleNamespace(height_m=height), labels, 2, SimpleNamespace(success=False, score=0.1))
+
+        def push(self, ep, choice):
+            ep.history.append((choice, 0.0, ep.before, height))
+            ep.futile = futile_after(ep.futile, choice.index, height, height)
+            ep.pushes += 1
+            ep.done = ep.pushes >= 4
+            return Transition(height, labels, 2, choice.index, 0.0)
+
+    chosen = []
+    env = StillEnv()
+    real_push = env.push
+    env.push = lambda ep, choice: chosen.append(choice.index) or real_push(ep, choice)
+    learner = SimpleNamespace(net=RankedNet(), add=lambda t: None, update=lambda: 0.0)
+    critic = SimpleNamespace(add=lambda *a: None, update=lambda: None)
+    settings = PushSettings(steps=8, epsilon_start=0.0, epsilon_end=0.0, reach_m=0.12)
+    train_push(env, learner, critic, settings, 0.1, np.random.default_rng(0))
+    first_four = [tuple(int(v) for v in i) for i in peak_first[:4]]
+    assert chosen == first_four * 2  # each episode: its four best pushes in turn, none twice; a new episode anew

@@ -34,11 +34,13 @@ def _strip(results):
     return results
 
 
-@pytest.mark.parametrize("task", ["goal", "clearing", "constrained"])
-def test_results_do_not_depend_on_the_number_of_workers_or_the_executor(tiny_checkpoints, task, local_ray):
+def test_results_do_not_depend_on_the_number_of_workers_or_the_executor(tiny_checkpoints, local_ray):
+    """The three tasks' units in one list (one pool and one set of Ray workers for all, not one per task; a worker
+    that runs units of several tasks must give each the result it gives alone)."""
     es = _settings()
     models = Models(tiny_checkpoints["graspnet"], tiny_checkpoints["criticnet"], tiny_checkpoints["pushnet"], 16)
-    units = task_units(task, [*_configs(), Config("epg_depth", "depth", 2, 1.0)], es)
+    configs = [*_configs(), Config("epg_depth", "depth", 2, 1.0)]
+    units = [u for task in ("goal", "clearing", "constrained") for u in task_units(task, configs, es)]
     one = _strip(list(run_units(units, SIM, models, es, workers=1)))
     two = _strip(list(run_units(units, SIM, models, es, workers=2)))
     ray = _strip(list(run_units(units, SIM, models, es, workers=2, executor=ExecutorSettings(kind="ray"))))
@@ -206,9 +208,8 @@ def test_negative_keys_are_named():
         EvalSettings(pictures=-2).validate()
 
 
-@pytest.mark.parametrize("task", ["goal", "clearing"])
-def test_every_other_row_runs_through_the_same_loop_and_does_not_depend_on_the_workers(tiny_checkpoints, tmp_path,
-                                                                                      task):
+def test_every_other_row_runs_through_the_same_loop_and_does_not_depend_on_the_workers(tiny_checkpoints, tmp_path):
+    """Goal and clearing units in one list (one pool for both)."""
     import torch
 
     from epg.baselines.nets import BaselineNets
@@ -226,9 +227,10 @@ def test_every_other_row_runs_through_the_same_loop_and_does_not_depend_on_the_w
     configs = [Config(m, "sim", 2, 1.0, 0.12, m) for m in ("xu2021", "wang2022", "wang_grasp_epg_push",
                                                             "epg_grasp_wang_push")]
     es = _settings(masks=("sim",))
-    units = task_units(task, configs, es)
+    units = [u for task in ("goal", "clearing") for u in task_units(task, configs, es)]
     one = _strip(list(run_units(units, SIM, models, es, workers=1)))
     two = _strip(list(run_units(units, SIM, models, es, workers=2)))
     assert one == two and {r["config"] for r in one} == {c.name for c in configs}
-    pushes = sum(e["pushes"] for r in one for e in (r.get("episodes") or [r]))
-    assert pushes > 0
+    for task in ("goal", "clearing"):  # the rows push in each task (threshold 1)
+        mine = [r for r, u in zip(one, units, strict=True) if u.task == task]
+        assert sum(e["pushes"] for r in mine for e in (r.get("episodes") or [r])) > 0, task

@@ -99,6 +99,24 @@ def test_a_push_that_moves_nothing_gets_reward_zero_and_the_episode_goes_on(bsim
     assert grasp.calls == 2 and t.reward == pytest.approx(0.1)  # the scene changed: imagined again
 
 
+def test_an_episode_excludes_the_pushes_that_moved_nothing_until_one_moves_something(bsim):
+    """``Episode.futile``: what every push-choosing rule (bandit, check, evaluation) keeps off its candidates."""
+    _lone_cube(bsim)
+    env = _env(bsim, CountingScore(bsim.space))
+    ep = env.episode_for(1)
+    assert ep.futile == frozenset()
+    env.push(ep, PushChoice(0.1, 0.15, 0.0, (0, 1, 1), float("nan")))  # in empty space: moves nothing
+    env.push(ep, PushChoice(0.1, -0.15, 0.0, (3, 2, 2), float("nan")))
+    assert ep.futile == {(0, 1, 1), (3, 2, 2)} and not ep.done
+    mask = ep.labels == ep.target
+    every = push_candidates(ep.obs.height_m, mask, bsim.space, 0.1)
+    k, r, c = (int(v) for v in np.argwhere(every)[0])
+    kept = push_candidates(ep.obs.height_m, mask, bsim.space, 0.1, exclude=ep.futile | {(k, r, c)})
+    assert not kept[k, r, c] and kept.sum() == every.sum() - 1
+    env.push(ep, PushChoice(-0.06, 0.0, 0.0, (5, 3, 3), float("nan")))  # through the cube: the scene is new
+    assert ep.futile == frozenset()
+
+
 def test_target_pushed_out_of_the_workspace_ends_with_minus_its_score_and_is_taken_out(bsim):
     _lone_cube(bsim, x=0.17)
     env = _env(bsim, NeverGrasp(bsim.space, 0.0, score=0.4))
