@@ -191,7 +191,7 @@ def test_neither_the_size_name_nor_an_unread_section_reruns_anything(key_changes
 def test_a_stage_depends_only_on_the_keys_it_reads(key_changes, key, reruns):
     before, after = key_changes
     changed = {s for s, ch in after.items() if _reads(ch, key) and not _reads(before.get(s, {}), key)}
-    assert changed == reruns, {s: after[s] for s in changed ^ reruns}
+    assert changed == reruns, {s: after.get(s) for s in changed ^ reruns}
 
 
 def _plain(value):

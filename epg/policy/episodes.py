@@ -41,10 +41,10 @@ def unchanged(before: np.ndarray, after: np.ndarray, tol_m: float = STILL_HEIGHT
 def futile_after(futile: frozenset, push_index: tuple[int, int, int], before: np.ndarray,
                  after: np.ndarray) -> frozenset:
     """The pushes not to choose again after ``push_index`` took height map ``before`` to ``after``: ``futile`` and
-    this push if it left the scene as it was, none once something moved. Every rule that chooses pushes (the bandit,
-    the push-gain check, the evaluation) passes them to ``push_candidates(exclude=...)``: the rules are
-    deterministic on an unchanged scene, so a greedy one would otherwise repeat a push that moved nothing to its
-    limit."""
+    this push if it left the scene as it was, none once something moved. The bandit, the push-gain check and the
+    evaluation's rule (every row's) pass them to ``push_candidates(exclude=...)``: those rules are deterministic on
+    an unchanged scene, so a greedy one would otherwise repeat a push that moved nothing to its limit. The
+    baselines' own online training (``epg.baselines.train``) keeps its originals' rule and does not exclude."""
     return futile | {push_index} if unchanged(before, after) else frozenset()
 
 

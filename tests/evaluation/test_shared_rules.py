@@ -213,10 +213,12 @@ def _greedy(seen: list, order: list):
 
 
 def test_the_push_gain_check_does_not_repeat_a_push_that_moved_nothing():
-    """The check's pushers follow the evaluation's rule (``epg.evaluation.tasks.target_episode``): a push that left
-    the scene as it was is not chosen again until something moves. Without it a greedy PushNet, deterministic on
-    an unchanged scene, spent the rest of its pushes repeating it: in the default run's check 57 of the twin's 129
-    pushes (12 of EPG's 70) repeated the push before them, random pushes none."""
+    """The check's loop over an episode: its pushers see the episode's exclusions as they grow and reset, and the
+    episode ends when nothing is left to choose. Without the exclusion a greedy PushNet, deterministic on an
+    unchanged scene, spent the rest of its pushes repeating it: in the default run's check 57 of the twin's 129
+    pushes (12 of EPG's 70) repeated the push before them, random pushes none. The pieces are tested on the real
+    code: ``PushEpisodes`` keeping ``Episode.futile`` (tests/train/test_bandit.py) and the pushers taking it off
+    their candidates (below); the env here keeps it as ``PushEpisodes._record`` does."""
     from epg.evaluation.push_gain import scene_targets
 
     order = [(0, 1, 1), (1, 2, 2), (2, 3, 3), (3, 4, 4)]
@@ -267,52 +269,3 @@ def test_the_checks_pushers_never_choose_an_excluded_push():
     ep.futile = frozenset(idx)
     assert rand(ep, None, rng) is None
 
-
-def test_the_bandit_never_chooses_again_a_push_that_moved_nothing():
-    """``epg.train.push_train.train_push`` keeps ``Episode.futile`` off its candidates, as the evaluation does: a
-    greedy step on an unchanged scene would otherwise repeat its last push, one wasted sample after another."""
-    from types import SimpleNamespace
-
-    from epg.policy.episodes import Episode, Transition, futile_after
-    from epg.policy.pushing import push_candidates
-    from epg.train.push_settings import PushSettings
-    from epg.train.push_train import train_push
-
-    height, labels = _scene()
-    peak_first = np.argwhere(push_candidates(height, labels == 2, SPACE, 0.1))
-
-    class RankedNet(torch.nn.Module):
-        """Q falls along the candidates' order: a greedy choice takes the first one not excluded."""
-
-        def forward(self, height, target_mask, labels, target_id):
-            q = torch.zeros(1, SPACE.n_push, *height.shape[-2:])
-            for i, (k, r, c) in enumerate(peak_first):
-                q[0, k, r, c] = 1.0 - i / len(peak_first)
-            return q
-
-    class StillEnv:
-        """Every push moves nothing (``PushEpisodes`` keeps the same observation and updates ``futile``)."""
-
-        sim = SimpleNamespace(space=SPACE)
-        imagined: list = []
-
-        def next_episode(self):
-            return Episode(1, SimpleNamespace(height_m=height), labels, 2, SimpleNamespace(success=False, score=0.1))
-
-        def push(self, ep, choice):
-            ep.history.append((choice, 0.0, ep.before, height))
-            ep.futile = futile_after(ep.futile, choice.index, height, height)
-            ep.pushes += 1
-            ep.done = ep.pushes >= 4
-            return Transition(height, labels, 2, choice.index, 0.0)
-
-    chosen = []
-    env = StillEnv()
-    real_push = env.push
-    env.push = lambda ep, choice: chosen.append(choice.index) or real_push(ep, choice)
-    learner = SimpleNamespace(net=RankedNet(), add=lambda t: None, update=lambda: 0.0)
-    critic = SimpleNamespace(add=lambda *a: None, update=lambda: None)
-    settings = PushSettings(steps=8, epsilon_start=0.0, epsilon_end=0.0, reach_m=0.12)
-    train_push(env, learner, critic, settings, 0.1, np.random.default_rng(0))
-    first_four = [tuple(int(v) for v in i) for i in peak_first[:4]]
-    assert chosen == first_four * 2  # each episode: its four best pushes in turn, none twice; a new episode anew

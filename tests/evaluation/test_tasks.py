@@ -35,8 +35,8 @@ def _strip(results):
 
 
 def test_results_do_not_depend_on_the_number_of_workers_or_the_executor(tiny_checkpoints, local_ray):
-    """The three tasks' units in one list (one pool and one set of Ray workers for all, not one per task; a worker
-    that runs units of several tasks must give each the result it gives alone)."""
+    """The three tasks' units in one list (one pool and one set of Ray workers for all, not one per task): a worker
+    that has run units of other tasks gives each unit the result of the one-process run."""
     es = _settings()
     models = Models(tiny_checkpoints["graspnet"], tiny_checkpoints["criticnet"], tiny_checkpoints["pushnet"], 16)
     configs = [*_configs(), Config("epg_depth", "depth", 2, 1.0)]
@@ -45,7 +45,7 @@ def test_results_do_not_depend_on_the_number_of_workers_or_the_executor(tiny_che
     two = _strip(list(run_units(units, SIM, models, es, workers=2)))
     ray = _strip(list(run_units(units, SIM, models, es, workers=2, executor=ExecutorSettings(kind="ray"))))
     assert one == two == ray
-    assert [(r["config"], r["key"]) for r in one] == [(u.config.name, u.key) for u in units]
+    assert [(r["task"], r["config"], r["key"]) for r in one] == [(u.task, u.config.name, u.key) for u in units]
 
 
 def test_goal_round_takes_every_mask_as_target_and_counts_actions(tiny_checkpoints):

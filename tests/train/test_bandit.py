@@ -306,3 +306,58 @@ def test_episode_picture_highlights_nothing_when_the_target_has_no_mask():
     labels[5:9, 5:9] = 1
     shown = episode_picture(space, height, labels, 1, [], 0.1, scale=1)
     assert shown[6, 6, 0] > shown[6, 6, 1] + 50
+
+
+def test_the_bandit_never_chooses_again_a_push_that_moved_nothing():
+    """``epg.train.push_train.train_push`` keeps ``Episode.futile`` off its candidates, as the evaluation does: a
+    greedy step on an unchanged scene would otherwise repeat its last push, one wasted sample after another."""
+    from types import SimpleNamespace
+
+    from epg.policy.episodes import Episode, Transition, futile_after
+    from epg.policy.pushing import push_candidates
+    from epg.train.push_settings import PushSettings
+    from epg.train.push_train import train_push
+
+    space = ActionSpace(image_size=32)
+    height = np.zeros((32, 32), np.float32)
+    labels = np.zeros((32, 32), np.uint8)
+    for k, (r, c) in enumerate([(4, 18), (18, 6), (12, 12)], 1):
+        height[r:r + 6, c:c + 7], labels[r:r + 6, c:c + 7] = 0.03, k
+    peak_first = np.argwhere(push_candidates(height, labels == 2, space, 0.1))
+    assert len(peak_first) >= 4
+
+    class RankedNet(torch.nn.Module):
+        """Q falls along the candidates' order: a greedy choice takes the first one not excluded."""
+
+        def forward(self, height, target_mask, labels, target_id):
+            q = torch.zeros(1, space.n_push, *height.shape[-2:])
+            for i, (k, r, c) in enumerate(peak_first):
+                q[0, k, r, c] = 1.0 - i / len(peak_first)
+            return q
+
+    class StillEnv:
+        """Every push moves nothing (``PushEpisodes`` keeps the same observation and updates ``futile``)."""
+
+        sim = SimpleNamespace(space=space)
+        imagined: list = []
+
+        def next_episode(self):
+            return Episode(1, SimpleNamespace(height_m=height), labels, 2, SimpleNamespace(success=False, score=0.1))
+
+        def push(self, ep, choice):
+            ep.history.append((choice, 0.0, ep.before, height))
+            ep.futile = futile_after(ep.futile, choice.index, height, height)
+            ep.pushes += 1
+            ep.done = ep.pushes >= 4
+            return Transition(height, labels, 2, choice.index, 0.0)
+
+    chosen = []
+    env = StillEnv()
+    real_push = env.push
+    env.push = lambda ep, choice: chosen.append(choice.index) or real_push(ep, choice)
+    learner = SimpleNamespace(net=RankedNet(), add=lambda t: None, update=lambda: 0.0)
+    critic = SimpleNamespace(add=lambda *a: None, update=lambda: None)
+    settings = PushSettings(steps=8, epsilon_start=0.0, epsilon_end=0.0, reach_m=0.12)
+    train_push(env, learner, critic, settings, 0.1, np.random.default_rng(0))
+    first_four = [tuple(int(v) for v in i) for i in peak_first[:4]]
+    assert chosen == first_four * 2  # each episode: its four best pushes in turn, none twice; a new episode anew
