@@ -45,7 +45,7 @@ def train_push(env: PushEpisodes, learner: PushLearner, critic: CriticFineTuner,
         choice = choose_push(lambda e=ep: push_q_maps(learner.net, e.obs.height_m, e.labels, e.target), cands, space,
                              eps, rng)
         if choice is None:
-            ep.done, skipped = True, skipped + 1  # no push start near the target touches anything (or moved it)
+            ep.done, skipped = True, skipped + 1  # no candidate left: none touches anything, or all moved nothing
             if skipped > MAX_SKIPPED + len(history):
                 raise RuntimeError(f"train_push: {skipped} targets in a row had no candidate push "
                                    f"(push.reach_m={settings.reach_m} too small?)")
