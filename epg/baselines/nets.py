@@ -70,6 +70,10 @@ class BaselineNets:
                                                                    tuple(s["layers_per_block"])}))
         nets.grasp.load_state_dict(ck["grasp"])
         nets.push.load_state_dict(ck["push"])
+        # a loaded checkpoint is for inference: channels-last weights make the 18-rotation forward of the dense
+        # trunk about 1.3-1.7x faster on CPU (python -m epg.bench.nets --baselines); outputs agree to ~1e-6
+        for net in (nets.grasp, nets.push):
+            net.to(memory_format=torch.channels_last)
         return nets.eval()
 
 

@@ -9,7 +9,8 @@ plain twin, at ``--image-size`` (default 128) with ``--threads`` torch threads (
 
 and the time of one full decision of the policy on one observation: exported GraspNet and PushNet forward, the
 best grasp on the target mask, ``draw_grasp`` and CriticNet on it (the paper's Fig. 2 loop without simulation).
-Times are medians over ``--repeats`` runs; the machine's load average is printed with them.
+Times are medians over ``--repeats`` runs; the machine's load average is printed with them. ``--baselines``
+times the baselines' Q-net instead (all 18 orientations of one observation, contiguous against channels-last).
 """
 
 from __future__ import annotations
@@ -130,15 +131,45 @@ def run_benchmark(settings: ModelSettings, batch: int = 4, repeats: int = 5) -> 
     return rows, decisions
 
 
+def bench_baseline_qnet(image_size: int, n_orientations: int, repeats: int) -> dict[str, float]:
+    """Median seconds of one baseline Q-net's ``q_maps`` (all orientations of one observation, the baselines'
+    cost per decision and net) with contiguous and with channels-last weights, and the largest difference."""
+    from epg.baselines.network import GoalQNet
+
+    net = GoalQNet().eval()
+    height, target, _ = synthetic_observation(image_size)
+    h, g = height[0, 0], target[0, 0]
+    angles = torch.arange(n_orientations, dtype=torch.float32) * (np.pi / n_orientations)
+    out = {}
+    with torch.no_grad():
+        ref = net.q_maps(h, g, angles)
+        out["contiguous_s"] = median_time(lambda: net.q_maps(h, g, angles), repeats)
+        net.to(memory_format=torch.channels_last)
+        out["max_abs_diff"] = float((net.q_maps(h, g, angles) - ref).abs().max())
+        out["channels_last_s"] = median_time(lambda: net.q_maps(h, g, angles), repeats)
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--image-size", type=int, default=128)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--batch", type=int, default=4)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--baselines", action="store_true",
+                        help="only the baselines' Q-net: 18 orientations of one observation, contiguous against "
+                             "channels-last weights")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
+    if args.baselines:
+        load_start = os.getloadavg()[0]
+        b = bench_baseline_qnet(args.image_size, 18, args.repeats)
+        print(f"baseline Q-net, 18 orientations at {args.image_size} px, torch threads {args.threads}, median of "
+              f"{args.repeats} (1-min load average at start {load_start:.2f}): contiguous {b['contiguous_s']:.3f} s, "
+              f"channels-last {b['channels_last_s']:.3f} s ({b['contiguous_s'] / b['channels_last_s']:.2f}x); "
+              f"largest difference {b['max_abs_diff']:.1e}")
+        return
     settings = ModelSettings(image_size=args.image_size).validate()
     load_start = os.getloadavg()[0]
     rows, decisions = run_benchmark(settings, args.batch, args.repeats)

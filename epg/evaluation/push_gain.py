@@ -16,29 +16,23 @@ from tqdm import tqdm
 
 from epg.evaluation.stats import paired_counts, wilson
 from epg.policy.episodes import Episode, PushEpisodes
-from epg.policy.pushing import choose_push, push_candidates, push_q_maps
+from epg.policy.pushing import choose_push, push_q_maps
 
 PUSH_GAIN_SCENES_SEED = 515151  # train_push's push-gain check: held-out scenes, never the training scenes (those draw
 # seeds from the stage's generator), never the evaluation tables' (epg.evaluation.tasks.TABLE_SCENES_SEED)
 
 
-def _candidates(ep: Episode, space, push_distance_m: float, reach_m: float) -> np.ndarray:
-    """The episode's candidate pushes, less those that moved nothing on this scene (``Episode.futile``)."""
-    return push_candidates(ep.obs.height_m, ep.labels == ep.target, space, push_distance_m, reach_m=reach_m,
-                           exclude=ep.futile)
-
-
 def random_pusher(space, push_distance_m: float, reach_m: float) -> Callable:
     """A uniformly random candidate push (never one that moved nothing on this scene: ``Episode.futile``)."""
     def choose(ep: Episode, pushnet_unused, rng):
-        return choose_push(None, _candidates(ep, space, push_distance_m, reach_m), space, 1.0, rng)
+        return choose_push(None, ep.candidates(space, push_distance_m, reach_m), space, 1.0, rng)
     return choose
 
 
 def pushnet_pusher(space, push_distance_m: float, reach_m: float) -> Callable:
     """PushNet's best candidate push (never one that moved nothing on this scene: ``Episode.futile``)."""
     def choose(ep: Episode, pushnet, rng):
-        cands = _candidates(ep, space, push_distance_m, reach_m)
+        cands = ep.candidates(space, push_distance_m, reach_m)
         q = push_q_maps(pushnet, ep.obs.height_m, ep.labels, ep.target)
         return choose_push(q, cands, space, 0.0, rng)
     return choose

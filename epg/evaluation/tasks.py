@@ -38,7 +38,7 @@ import numpy as np
 from epg.evaluation.settings import EvalSettings
 from epg.execution import ExecutorSettings, run_ordered
 from epg.policy.decision import PushGraspPolicy
-from epg.policy.episodes import futile_after, mask_of, unchanged
+from epg.policy.episodes import futile_after, kept_if_unchanged, mask_of
 from epg.policy.imagination import _sim_label_under
 from epg.sim.masks import mask_source
 
@@ -189,8 +189,10 @@ def clearing_round(ctx: Context, unit: Unit) -> dict:
     start = sim.observe().height_m if unit.trace else None
     c = dict(objects=n, removed=0, grasps=0, successes=0, pushes=0, fallen=0, actions=0)
     fails = since_grasp = 0
-    futile: frozenset = frozenset()
-    failed_here: set = set()  # masks whose grasp just failed on this very scene: not chosen again until it changes
+    # what was tried on this very scene to no effect, both forgotten as soon as anything moves (``futile_after``):
+    futile: frozenset = frozenset()  # pushes that moved nothing
+    failed_here: frozenset = frozenset()  # masks whose grasp failed and moved nothing (the rule is deterministic:
+    # it would choose the same grasp again and fail again)
     end = "action limit"
     while c["actions"] < es.clearing_actions_per_object * n:
         if fails >= es.clearing_max_failures:
@@ -216,15 +218,19 @@ def clearing_round(ctx: Context, unit: Unit) -> dict:
             sim.push(d.push.x, d.push.y, d.push.theta, obs=obs)
             c["pushes"] += 1
             since_grasp += 1
-            futile = futile_after(futile, d.push.index, obs.height_m, sim.observe().height_m)
+            after = sim.observe().height_m
+            futile = futile_after(futile, d.push.index, obs.height_m, after)
+            failed_here = kept_if_unchanged(failed_here, obs.height_m, after)
             continue
         r = sim.grasp(d.grasp.x, d.grasp.y, d.grasp.theta, target=None, obs=obs, execute=True)
         c["grasps"] += 1
-        since_grasp, futile = 0, frozenset()
-        # a failed grasp that left the scene as it was would be chosen again and fail again (the rule is
-        # deterministic): that mask waits until something in the scene moves
-        failed_here = failed_here | {target} if not r.success and unchanged(obs.height_m, sim.observe().height_m) \
-            else set()
+        since_grasp = 0
+        if r.success:  # an object left the scene
+            futile = failed_here = frozenset()
+        else:
+            after = sim.observe().height_m
+            futile = kept_if_unchanged(futile, obs.height_m, after)
+            failed_here = futile_after(failed_here, target, obs.height_m, after)
         if r.success:
             c["successes"] += 1
             c["removed"] += 1

@@ -19,12 +19,14 @@ masks the target is the mask covering most of the object).
 
 from __future__ import annotations
 
+from collections.abc import Hashable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from epg.action_space import ActionSpace
 from epg.policy.imagination import GraspImagination, ImaginedGrasp, push_reward
-from epg.policy.pushing import PushChoice
+from epg.policy.pushing import PushChoice, push_candidates
 from epg.sim.camera import Observation
 
 NO_GRASP = ImaginedGrasp(None, 0.0, False, 0)
@@ -38,14 +40,21 @@ def unchanged(before: np.ndarray, after: np.ndarray, tol_m: float = STILL_HEIGHT
     return bool(np.abs(after - before).max() < tol_m)
 
 
-def futile_after(futile: frozenset, push_index: tuple[int, int, int], before: np.ndarray,
-                 after: np.ndarray) -> frozenset:
-    """The pushes not to choose again after ``push_index`` took height map ``before`` to ``after``: ``futile`` and
-    this push if it left the scene as it was, none once something moved. The bandit, the push-gain check and the
-    evaluation's rule (every row's) pass them to ``push_candidates(exclude=...)``: those rules are deterministic on
-    an unchanged scene, so a greedy one would otherwise repeat a push that moved nothing to its limit. The
-    baselines' own online training (``epg.baselines.train``) keeps its originals' rule and does not exclude."""
-    return futile | {push_index} if unchanged(before, after) else frozenset()
+def futile_after(futile: frozenset, action: Hashable, before: np.ndarray, after: np.ndarray) -> frozenset:
+    """The actions not to choose again after ``action`` (a push-map index; for clutter clearing also a failed
+    grasp's mask) took height map ``before`` to ``after``: ``futile`` and this action if it left the scene as it
+    was, none once something moved. The bandit, the push-gain check and the evaluation's rule (every row's) pass
+    the pushes to ``push_candidates(exclude=...)``: those rules are deterministic on an unchanged scene, so a greedy
+    one would otherwise repeat a push that moved nothing to its limit. The baselines' own online training
+    (``epg.baselines.train``) keeps its originals' rule and does not exclude."""
+    return futile | {action} if unchanged(before, after) else frozenset()
+
+
+def kept_if_unchanged(tried: frozenset, before: np.ndarray, after: np.ndarray) -> frozenset:
+    """What was tried to no effect on this scene (``tried``), after an action that took height map ``before`` to
+    ``after``: kept if the scene is as it was, forgotten once something moved (clutter clearing keeps its futile
+    pushes and its failed masks this way)."""
+    return tried if unchanged(before, after) else frozenset()
 
 
 @dataclass
@@ -66,6 +75,12 @@ class Episode:
     def __post_init__(self) -> None:
         if not self.start:
             self.start = (self.obs.height_m, self.labels, self.target)
+
+    def candidates(self, space: ActionSpace, push_distance_m: float, reach_m: float) -> np.ndarray:
+        """The candidate pushes around the target on the current scene, less those that moved nothing on it
+        (``futile``): what the bandit and the push-gain check choose from."""
+        return push_candidates(self.obs.height_m, self.labels == self.target, space, push_distance_m,
+                               reach_m=reach_m, exclude=self.futile)
 
 
 @dataclass

@@ -25,7 +25,7 @@ def _fmt(v) -> str:
 
 
 def summary(reports: Path, variants: dict[str, Path] | None = None) -> str:
-    """One table per stage; ``variants`` adds columns (name -> another reports dir, e.g. an ablation)."""
+    """One table per stage; ``variants`` adds columns (name -> another reports dir, e.g. the twins')."""
     cols = {"default": reports, **(variants or {})}
     out = []
     for stage, keys in ROWS.items():
@@ -44,7 +44,8 @@ def summary(reports: Path, variants: dict[str, Path] | None = None) -> str:
 
 def main() -> None:
     reports = Path(sys.argv[1] if len(sys.argv) > 1 else "reports")
-    variants = {p.name: p for p in sorted((reports / "ablation").glob("*")) if p.is_dir()}
+    # the non-equivariant twins' training stages write the same metrics under reports/twins/
+    variants = {"twins": reports / "twins"} if (reports / "twins").is_dir() else {}
     print(summary(reports, variants))
 
 

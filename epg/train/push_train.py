@@ -10,7 +10,7 @@ import numpy as np
 from tqdm import tqdm
 
 from epg.policy.episodes import Episode, PushEpisodes
-from epg.policy.pushing import choose_push, push_candidates, push_q_maps
+from epg.policy.pushing import choose_push, push_q_maps
 from epg.train.push_learner import CriticFineTuner, PushLearner
 from epg.train.push_settings import PushSettings
 
@@ -39,8 +39,7 @@ def train_push(env: PushEpisodes, learner: PushLearner, critic: CriticFineTuner,
         eps = settings.epsilon(step)
         # as in the evaluation's rule, a push that moved nothing is not chosen again on the same scene (greedy
         # steps would otherwise repeat it, each one a wasted sample of the same pixel)
-        cands = push_candidates(ep.obs.height_m, ep.labels == ep.target, space, push_distance_m,
-                                reach_m=settings.reach_m, exclude=ep.futile)
+        cands = ep.candidates(space, push_distance_m, settings.reach_m)
         # PushNet's maps only for a greedy choice (exploration draws the same way without them)
         choice = choose_push(lambda e=ep: push_q_maps(learner.net, e.obs.height_m, e.labels, e.target), cands, space,
                              eps, rng)

@@ -79,8 +79,12 @@ def test_checkpoint_round_trip_and_a_clear_error_for_other_files(nets, tmp_path)
     path = nets.save(tmp_path / "b.pt")
     back = BaselineNets.load(path)
     assert back.method == "xu2021" and back.goal_input
-    assert np.array_equal(back.grasp_maps(height, goal, space), nets.grasp_maps(height, goal, space))
-    assert np.array_equal(back.push_maps(height, goal, space), nets.push_maps(height, goal, space))
+    for mine, theirs in ((nets.grasp, back.grasp), (nets.push, back.push)):
+        assert all(torch.equal(a, b) for a, b in zip(mine.state_dict().values(), theirs.state_dict().values(),
+                                                      strict=True))
+    # the loaded nets run channels-last (faster on CPU): the same maps up to float rounding
+    np.testing.assert_allclose(back.grasp_maps(height, goal, space), nets.grasp_maps(height, goal, space), atol=1e-5)
+    np.testing.assert_allclose(back.push_maps(height, goal, space), nets.push_maps(height, goal, space), atol=1e-5)
     torch.save({"kind": "graspnet"}, tmp_path / "epg.pt")
     with pytest.raises(ValueError, match="not a baseline checkpoint"):
         BaselineNets.load(tmp_path / "epg.pt")

@@ -94,7 +94,10 @@ def test_the_stillness_thresholds_and_scene_seeds_have_one_definition_each():
 
     assert (episodes.STILL_OBJECT_M, episodes.STILL_HEIGHT_M) == (0.001, 0.002)  # the values the results used
     assert baseline_train.STILL_OBJECT_M is episodes.STILL_OBJECT_M
-    assert tasks.unchanged.__defaults__ == (episodes.STILL_HEIGHT_M,)
+    assert episodes.unchanged.__defaults__ == (episodes.STILL_HEIGHT_M,)
+    # the evaluation decides "nothing moved" only through the episodes' rule
+    assert tasks.futile_after is episodes.futile_after and tasks.kept_if_unchanged is episodes.kept_if_unchanged
+    assert not hasattr(tasks, "unchanged")
     for module in (episodes, baseline_train, tasks):
         assert not hasattr(module, "STILL_M")
     assert (tasks.TABLE_SCENES_SEED, push_gain.PUSH_GAIN_SCENES_SEED) == (424242, 515151)
@@ -242,10 +245,11 @@ def test_the_checks_pushers_never_choose_an_excluded_push():
     from types import SimpleNamespace
 
     from epg.evaluation.push_gain import pushnet_pusher, random_pusher
+    from epg.policy.episodes import NO_GRASP, Episode
     from epg.policy.pushing import push_candidates
 
     height, labels = _scene()
-    ep = SimpleNamespace(obs=SimpleNamespace(height_m=height), labels=labels, target=2, futile=frozenset())
+    ep = Episode(object_id=2, obs=SimpleNamespace(height_m=height), labels=labels, target=2, before=NO_GRASP)
     cands = push_candidates(height, labels == 2, SPACE, 0.1, reach_m=0.12)
     idx = [tuple(int(v) for v in i) for i in np.argwhere(cands)]
     assert len(idx) > 2
