@@ -18,10 +18,20 @@ if ! command -v gfortran >/dev/null 2>&1; then
   fi
 fi
 
+# The project is tested on Python 3.11 (escnn's dependency lie_learn has a wheel for it; other versions build it).
+"$PY" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' ||
+  echo "[install] warning: $("$PY" --version 2>&1) is not the tested Python 3.11 (PYTHON=python3.11 bash install.sh)" >&2
+
 [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
 PIP="$VENV/bin/python -m pip"
-# torch first, pinned: this CPU wheel is what the project is tested with; an unpinned torch pulls a CUDA build.
-$PIP install -q torch==2.13.0
+# torch first, pinned. Which build you get is the package index's choice: this project's machines serve the CPU
+# wheel; PyPI serves the CUDA build (it runs on a CPU too, but is a multi-GB download). TORCH_INDEX picks an index,
+# e.g. TORCH_INDEX=https://download.pytorch.org/whl/cpu bash install.sh for the CPU build from pytorch.org.
+if [ -n "${TORCH_INDEX:-}" ]; then
+  $PIP install -q torch==2.13.0 --index-url "$TORCH_INDEX"
+else
+  $PIP install -q torch==2.13.0
+fi
 $PIP install -q -e ".[test]"
 $PIP check
 echo "[install] done: source $VENV/bin/activate"

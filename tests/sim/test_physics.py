@@ -198,3 +198,18 @@ def test_many_reset_scenes_are_really_at_rest(sim, split):
     worst = max(_moved_when_woken_mm((sim.reset_scene(n, seed=100 + seed, split=split), sim)[1])
                 for n in (5, 10, 15, 20, 25) for seed in range(20))
     assert worst <= 2.0
+
+
+@pytest.mark.slow
+# A known defect, kept visible like the one above: over 61 pushes on 30 test scenes (epg.bench.rest_check), one
+# pushed scene moves 8.1 mm when woken (limit 2 mm), whatever the rest check's window (1, 0.5 or 0.25 s).
+# strict: the test fails as soon as it is fixed, so this mark must then be removed.
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="known defect: one of 61 pushed scenes moves 8.1 mm when woken (limit 2 mm)")
+def test_many_pushed_scenes_are_really_at_rest():
+    from epg.bench.rest_check import LIMIT_MM, run
+
+    r = run(window_s=1.0, scenes=30, pushes_per_scene=4)
+    if r["pushes"] < 50:  # not an AssertionError: too few pushes fails the test instead of passing as expected
+        raise RuntimeError(f"only {r['pushes']} of the pushes ran unblocked: {r}")
+    assert r["max_mm"] <= LIMIT_MM, r
