@@ -1,9 +1,10 @@
 """Rest check after a push: how long its window must be for pushed scenes to stay at rest, and what it costs.
 
 For each window length, the same pushes (random directions, starting 6 cm behind a target's centre, on 15-object
-test scenes settled as usual) are run with ``sim.action_rest_check_s`` set to it; after each push every object is
-woken and stepped 1 s, and the largest displacement is what the tests bound (2 mm: a scene called settled must
-not move more when touched). Prints pushes/s, physics steps per push and the displacement statistics per window.
+test scenes settled as usual) end with a rest check of that window (``sim.rest_check_s``, swapped in after the
+scene's reset, so the scenes are those of the default settings); after each push every object is woken and stepped
+1 s, and the largest displacement is what the tests bound (2 mm: a scene called settled must not move more when
+touched). Prints pushes/s, physics steps per push and the displacement statistics per window.
 
     python -m epg.bench.rest_check                      # windows 1.0, 0.5, 0.25 s; 30 scenes x 4 pushes
     python -m epg.bench.rest_check --windows 1.0 0.25 --scenes 50
@@ -33,13 +34,16 @@ def moved_when_woken_mm(sim: PushGraspSim, seconds: float = 1.0) -> float:
 
 
 def run(window_s: float, scenes: int, pushes_per_scene: int, objects: int = 15) -> dict:
-    settings = dataclasses.replace(SimSettings(), action_rest_check_s=window_s).validate()
+    settings = SimSettings().validate()
+    after_reset = dataclasses.replace(settings, rest_check_s=window_s).validate()
     rng = np.random.default_rng(0)  # the same pushes for every window
     seconds, moved, steps, gave_up = 0.0, [], 0, 0
     with PushGraspSim(settings) as sim:
         for seed in range(scenes):
+            sim.s = settings
             sim.reset_scene(objects, seed=seed, split="test")
             obs = sim.observe()
+            sim.s = after_reset  # the pushes' rest checks (settle reads the window from the settings)
             for k in list(sim.objects)[:pushes_per_scene]:
                 ys, xs = np.nonzero(obs.label == k)
                 th = rng.uniform(0, 2 * np.pi)

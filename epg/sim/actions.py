@@ -101,7 +101,7 @@ class SimActions:
             if result.lifted:
                 self.remove_object(result.lifted)
             self.gripper.park()
-            result.physics_steps += self.settle(max_steps=240, check_s=self.s.action_rest_check_s)
+            result.physics_steps += self.settle(max_steps=240)
         return result
 
     def _close_fingers(self) -> int:
@@ -138,7 +138,7 @@ class SimActions:
         g.move_tip(end[0], end[1], h + 0.08, yaw)
         self.step(15)
         g.park()
-        steps = n + 15 + self.settle(max_steps=240, check_s=self.s.action_rest_check_s)
+        steps = n + 15 + self.settle(max_steps=240)
         after = self.object_poses()
         moved = {k: float(np.linalg.norm(np.array(after[k][0][:2]) - before[k])) for k in before if k in after}
         return PushResult(moved, False, self.outside_workspace(), steps)

@@ -41,11 +41,6 @@ class SimSettings:
     """Without rolling friction, cylinders and blobs roll out of the workspace."""
     rest_check_s: float = 1.0
     """A scene is called settled only if no object then moves more than ``rest_tol_m`` over this long."""
-    action_rest_check_s: float = 1.0
-    """The same check after a push or an executed grasp (only the objects the action woke are simulated; Bullet
-    wakes whole contact islands). ``python -m epg.bench.rest_check`` measures what shorter windows cost in pushed
-    scenes that are not at rest: on 61 pushes 1 moved more than 2 mm when woken at 1 s (a known defect), 2 at
-    0.25 s, for 1.9x the pushes per second; so the window stays at the reset's."""
     rest_tol_m: float = 0.0005
     """A quarter of the 2 mm the tests allow over a further second with every object awake: a slow creep or the
     start of a topple moves a few tenths of a millimetre in the first second (measured)."""
@@ -56,7 +51,7 @@ class SimSettings:
         if self.image_size < 16 or self.image_size % 2:
             problems.append(f"sim.image_size must be an even number >= 16 (got {self.image_size})")
         for name in ("workspace_m", "push_distance_m", "push_height_m", "lift_height_m", "grip_force_n", "timestep_s",
-                     "rest_check_s", "action_rest_check_s", "rest_tol_m"):
+                     "rest_check_s", "rest_tol_m"):
             if getattr(self, name) <= 0:
                 problems.append(f"sim.{name} must be positive (got {getattr(self, name)})")
         if not 0.0 <= self.primitive_fraction <= 1.0:

@@ -159,12 +159,11 @@ class PushGraspSim(SimActions):
             p.stepSimulation(physicsClientId=self.client)
 
     def settle(self, max_steps: int = 480, lin_tol: float = 0.01, ang_tol: float = 0.2, chunk: int = 12,
-               wake_all: bool = False, rest_tries: int | None = None, check_s: float | None = None) -> int:
+               wake_all: bool = False, rest_tries: int | None = None) -> int:
         """Step until the scene is at rest, then put every object to sleep; returns the steps taken.
 
         At rest means: every speed is under ``lin_tol`` (m/s) / ``ang_tol`` (rad/s), and then a check window of
-        ``check_s`` (default ``sim.rest_check_s``; after an action ``sim.action_rest_check_s``) in which no object
-        moves more than ``sim.rest_tol_m``. The speed test alone is not
+        ``sim.rest_check_s`` in which no object moves more than ``sim.rest_tol_m``. The speed test alone is not
         enough: an object balanced on an edge can be slow for a moment and then topple, and forcing it to sleep
         would freeze it mid-fall (measured before this check: 14 of 40 test scenes had an object move more than
         2 mm, up to 3.3 cm, when woken and stepped 1 s). ``wake_all`` wakes every object for the check (a new
@@ -175,7 +174,7 @@ class PushGraspSim(SimActions):
         """
         steps = 0
         self.last_settle_ok = False
-        check_steps = max(1, int(round((check_s or self.s.rest_check_s) / self.s.timestep_s)))
+        check_steps = max(1, int(round(self.s.rest_check_s / self.s.timestep_s)))
         for _ in range(rest_tries or REST_TRIES):
             phase = 0
             while phase < max_steps:
