@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from epg.bench.rest_check import moved_when_woken_mm
 from epg.sim.env import Placement
 from epg.sim.objects import ObjectSpec
 
@@ -145,13 +146,6 @@ def test_scene_objects_settle_inside_the_workspace(sim):
         assert len(sim.objects) == 15
 
 
-def _moved_when_woken_mm(sim, seconds: float = 1.0) -> float:
-    """Largest displacement of any object when every object is woken and the world stepped ``seconds``."""
-    before = {k: np.array(pos) for k, (pos, _) in sim.object_poses().items()}
-    sim.wake_objects()
-    sim.step(int(round(seconds / sim.s.timestep_s)))
-    after = sim.object_poses()
-    return 1000 * max(np.linalg.norm(np.array(after[k][0]) - before[k]) for k in before)
 
 
 @pytest.mark.parametrize("n_objects", [5, 10, 15, 20, 25])
@@ -161,7 +155,7 @@ def test_reset_scenes_are_really_at_rest(sim, n_objects):
     moved = []
     for seed in range(5):
         sim.reset_scene(n_objects, seed=seed, split="test")
-        moved.append(_moved_when_woken_mm(sim))
+        moved.append(moved_when_woken_mm(sim))
     assert max(moved) <= 2.0, moved
 
 
@@ -180,7 +174,7 @@ def test_scene_after_a_push_is_at_rest(sim):
             th = rng.uniform(0, 2 * np.pi)
             r = sim.push(float(cx - 0.06 * np.cos(th)), float(cy - 0.06 * np.sin(th)), th, obs=obs)
             if not r.blocked:
-                moved.append(_moved_when_woken_mm(sim))
+                moved.append(moved_when_woken_mm(sim))
             sim.restore_state(state)
             sim.release_state(state)
     assert moved and max(moved) <= 2.0, moved
@@ -195,7 +189,7 @@ def test_scene_after_a_push_is_at_rest(sim):
 @pytest.mark.parametrize("split", ["train", "test"])
 def test_many_reset_scenes_are_really_at_rest(sim, split):
     """The same check over 20 seeds per object count, both object splits (minutes: -m slow)."""
-    worst = max(_moved_when_woken_mm((sim.reset_scene(n, seed=100 + seed, split=split), sim)[1])
+    worst = max(moved_when_woken_mm((sim.reset_scene(n, seed=100 + seed, split=split), sim)[1])
                 for n in (5, 10, 15, 20, 25) for seed in range(20))
     assert worst <= 2.0
 
