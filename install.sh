@@ -18,11 +18,11 @@ if ! command -v gfortran >/dev/null 2>&1; then
   fi
 fi
 
-# The project is tested on Python 3.11 (escnn's dependency lie_learn has a wheel for it; other versions build it).
-"$PY" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' ||
-  echo "[install] warning: $("$PY" --version 2>&1) is not the tested Python 3.11 (PYTHON=python3.11 bash install.sh)" >&2
-
 [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
+# The project is tested on Python 3.11 (escnn's dependency lie_learn has a wheel for it; other versions build it).
+"$VENV/bin/python" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' ||
+  echo "[install] warning: $VENV has $("$VENV/bin/python" --version 2>&1), not the tested Python 3.11" \
+       "(PYTHON=python3.11 bash install.sh, in a new VENV)" >&2
 PIP="$VENV/bin/python -m pip"
 # torch first, pinned. Which build you get is the package index's choice: this project's machines serve the CPU
 # wheel; PyPI serves the CUDA build (it runs on a CPU too, but is a multi-GB download). TORCH_INDEX picks an index,

@@ -195,8 +195,8 @@ def main(argv: list[str] | None = None) -> None:
         table_two_counts(_merged(ev, rows, "clearing"), list(es_clear["object_counts"]), registry, failed),
         "",
         "DR's interval treats objects as independent; they come in a few episodes each (an early end loses many "
-        "at once), so it is optimistic. A mask whose grasp failed without changing the scene is passed over until "
-        "something moves.",
+        "at once), so it is optimistic. What was tried on the current scene to no effect (a mask whose grasp failed "
+        "and moved nothing, a push that moved nothing) is passed over until something moves.",
         "",
         "## Table III: constrained spaces (successful iterations / iterations)",
         "",

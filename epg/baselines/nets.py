@@ -70,8 +70,9 @@ class BaselineNets:
                                                                    tuple(s["layers_per_block"])}))
         nets.grasp.load_state_dict(ck["grasp"])
         nets.push.load_state_dict(ck["push"])
-        # a loaded checkpoint is for inference: channels-last weights make the 18-rotation forward of the dense
-        # trunk about 1.3-1.7x faster on CPU (python -m epg.bench.nets --baselines); outputs agree to ~1e-6
+        # a loaded checkpoint is for inference: channels-last weights make the 18-orientation forward 1.09x (one
+        # thread, as evaluation workers run) to 1.22x (two threads) faster on an idle 2-core CPU (python -m
+        # epg.bench.nets --baselines); the maps agree to ~1e-7
         for net in (nets.grasp, nets.push):
             net.to(memory_format=torch.channels_last)
         return nets.eval()

@@ -16,9 +16,9 @@ Protocols, as done here:
   not count as removed. An episode ends when the table is clear, after ``clearing_max_failures`` failed grasps in a
   row, or after ``clearing_actions_per_object x n`` actions (the paper does not state its limit). ``push.max``
   caps the pushes between two grasps (the target is chosen anew at every step, so a per-target count would bound
-  nothing). A mask whose grasp failed without changing the scene is passed over until something moves (the rule
-  is deterministic and would retry the same grasp). GSR = successful grasps / grasps, DR = objects removed /
-  objects.
+  nothing). What was tried on the current scene to no effect (a mask whose grasp failed and moved nothing, a
+  push that moved nothing) is passed over until something moves, by a push or a grasp (the rule is deterministic
+  and would retry it). GSR = successful grasps / grasps, DR = objects removed / objects.
 - **Constrained spaces** (Table III; on a real robot in the paper, here on ``epg.sim.constrained``'s eight layouts):
   iteration ``i`` of a case is layout seed ``i`` (rotation, box sizes, gaps); the target is the yellow box.
 
@@ -189,7 +189,8 @@ def clearing_round(ctx: Context, unit: Unit) -> dict:
     start = sim.observe().height_m if unit.trace else None
     c = dict(objects=n, removed=0, grasps=0, successes=0, pushes=0, fallen=0, actions=0)
     fails = since_grasp = 0
-    # what was tried on this very scene to no effect, both forgotten as soon as anything moves (``futile_after``):
+    # what was tried on this very scene to no effect, both forgotten as soon as anything moves (``futile_after``,
+    # ``kept_if_unchanged``):
     futile: frozenset = frozenset()  # pushes that moved nothing
     failed_here: frozenset = frozenset()  # masks whose grasp failed and moved nothing (the rule is deterministic:
     # it would choose the same grasp again and fail again)

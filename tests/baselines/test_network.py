@@ -80,9 +80,10 @@ def test_checkpoint_round_trip_and_a_clear_error_for_other_files(nets, tmp_path)
     back = BaselineNets.load(path)
     assert back.method == "xu2021" and back.goal_input
     for mine, theirs in ((nets.grasp, back.grasp), (nets.push, back.push)):
-        assert all(torch.equal(a, b) for a, b in zip(mine.state_dict().values(), theirs.state_dict().values(),
-                                                      strict=True))
-    # the loaded nets run channels-last (faster on CPU): the same maps up to float rounding
+        saved, loaded = mine.state_dict(), theirs.state_dict()
+        assert saved.keys() == loaded.keys() and all(torch.equal(saved[k], loaded[k]) for k in saved)
+        # the loaded nets run channels-last (faster on CPU): the same maps up to float rounding
+        assert theirs.trunk[0].weight.is_contiguous(memory_format=torch.channels_last)
     np.testing.assert_allclose(back.grasp_maps(height, goal, space), nets.grasp_maps(height, goal, space), atol=1e-5)
     np.testing.assert_allclose(back.push_maps(height, goal, space), nets.push_maps(height, goal, space), atol=1e-5)
     torch.save({"kind": "graspnet"}, tmp_path / "epg.pt")

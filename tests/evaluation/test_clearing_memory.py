@@ -16,13 +16,15 @@ PUSH = (3, 10, 12)  # a push-map index (channel, row, col)
 
 
 class ScriptedSim:
-    """Two objects (labels 1 and 2); a grasp always fails; each action moves the scene or not, as scripted."""
+    """Three objects (labels 1-3); each action moves the scene or not, and each grasp succeeds or not, as scripted
+    (a successful grasp lifts the highest-numbered object left, whatever was aimed at)."""
 
-    def __init__(self, moves: list[bool]):
-        self.moves, self.objects, self.space = list(moves), [1, 2], SimpleNamespace(pixel_size_m=0.4 / 128)
+    def __init__(self, moves: list[bool], successes: list[bool] | None = None):
+        self.moves, self.successes = list(moves), list(successes or [])
+        self.objects, self.space = [1, 2, 3], SimpleNamespace(pixel_size_m=0.4 / 128)
         self.height = np.zeros((16, 16), np.float32)
         self.label = np.zeros((16, 16), np.uint8)
-        self.label[2:6, 2:6], self.label[9:13, 9:13] = 1, 2
+        self.label[2:6, 2:6], self.label[9:13, 9:13], self.label[2:6, 10:14] = 1, 2, 3
         self.height[self.label > 0] = 0.03
 
     def reset_scene(self, *args):
@@ -41,9 +43,16 @@ class ScriptedSim:
     def push(self, *args, **kwargs):
         self._act()
 
+    def remove_object(self, k):
+        self.objects.remove(k)
+        self.height[self.label == k], self.label[self.label == k] = 0.0, 0
+
     def grasp(self, *args, **kwargs):
         self._act()
-        return SimpleNamespace(success=False)
+        success = bool(self.successes and self.successes.pop(0))
+        if success:
+            self.remove_object(self.objects[-1])
+        return SimpleNamespace(success=success)
 
 
 class ScriptedPolicy:
@@ -65,24 +74,24 @@ class ScriptedPolicy:
                                grasp=move if kind == "grasp" else None)
 
 
-def _clear(kinds: list[str], moves: list[bool]) -> ScriptedPolicy:
+def _clear(kinds: list[str], moves: list[bool], successes: list[bool] | None = None) -> ScriptedPolicy:
     config = Config("scripted", "sim", 5, 0.8)
-    policy, sim = ScriptedPolicy(kinds), ScriptedSim(moves)
-    es = EvalSettings(object_counts=(2,), clearing_actions_per_object=(len(kinds) + 1) // 2, clearing_max_failures=99)
+    policy, sim = ScriptedPolicy(kinds), ScriptedSim(moves, successes)
+    es = EvalSettings(object_counts=(3,), clearing_actions_per_object=(len(kinds) + 2) // 3, clearing_max_failures=99)
     ctx = Context(sim=sim, models={}, eval_settings=es, policies={config: policy})
-    clearing_round(ctx, Unit("clearing", config, 2, 0, 0))
+    clearing_round(ctx, Unit("clearing", config, 3, 0, 0))
     return policy
 
 
 def test_a_mask_whose_grasp_failed_comes_back_once_a_push_moves_the_scene():
     # grasp on 1 fails, nothing moves -> 1 is left out; a push (on 2) moves the scene -> 1 is choosable again
     policy = _clear(["grasp", "push", "grasp"], [False, True, False])
-    assert policy.offered[:3] == [[1, 2], [2], [1, 2]]
+    assert policy.offered[:3] == [[1, 2, 3], [2, 3], [1, 2, 3]]
 
 
 def test_a_mask_whose_grasp_failed_stays_out_while_a_push_moves_nothing():
     policy = _clear(["grasp", "push", "grasp"], [False, False, False])
-    assert policy.offered[:3] == [[1, 2], [2], [2]]
+    assert policy.offered[:3] == [[1, 2, 3], [2, 3], [2, 3]]
 
 
 def test_a_push_that_moved_nothing_stays_out_after_a_grasp_that_moved_nothing():
@@ -94,4 +103,12 @@ def test_a_push_that_moved_nothing_stays_out_after_a_grasp_that_moved_nothing():
 def test_what_moved_nothing_is_forgotten_once_a_grasp_moves_the_scene():
     policy = _clear(["push", "grasp", "push", "grasp"], [False, True, False, False])
     assert policy.futile[:3] == [set(), {PUSH}, set()]
-    assert policy.offered[:3] == [[1, 2], [1, 2], [1, 2]]
+    assert policy.offered[:3] == [[1, 2, 3], [1, 2, 3], [1, 2, 3]]
+
+
+def test_a_successful_grasp_forgets_both_memories():
+    # grasp on 1 fails and moves nothing, a push moves nothing, then a grasp succeeds (object 3 leaves): 1 and the
+    # push are choosable again
+    policy = _clear(["grasp", "push", "grasp", "push"], [False, False, True, False], [False, True])
+    assert policy.offered[:4] == [[1, 2, 3], [2, 3], [2, 3], [1, 2]]
+    assert policy.futile[:4] == [set(), set(), {PUSH}, set()]

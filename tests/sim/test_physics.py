@@ -146,8 +146,6 @@ def test_scene_objects_settle_inside_the_workspace(sim):
         assert len(sim.objects) == 15
 
 
-
-
 @pytest.mark.parametrize("n_objects", [5, 10, 15, 20, 25])
 def test_reset_scenes_are_really_at_rest(sim, n_objects):
     """Called settled only if nothing moves more than 2 mm when everything is woken and stepped 1 s (test split,
@@ -204,6 +202,10 @@ def test_many_pushed_scenes_are_really_at_rest():
     from epg.bench.rest_check import LIMIT_MM, run
 
     r = run(window_s=1.0, scenes=30, pushes_per_scene=4)
-    if r["pushes"] < 50:  # not an AssertionError: too few pushes fails the test instead of passing as expected
+    # not AssertionErrors, so that they fail the test instead of passing as the expected failure: too few pushes,
+    # or a defect grown beyond the known one (1 scene, 8.1 mm)
+    if r["pushes"] < 50:
         raise RuntimeError(f"only {r['pushes']} of the pushes ran unblocked: {r}")
+    if r["over_limit"] > 1 or r["max_mm"] > 10.0:
+        raise RuntimeError(f"pushed scenes moved more than the known defect: {r}")
     assert r["max_mm"] <= LIMIT_MM, r
