@@ -226,18 +226,16 @@ def clearing_round(ctx: Context, unit: Unit) -> dict:
         r = sim.grasp(d.grasp.x, d.grasp.y, d.grasp.theta, target=None, obs=obs, execute=True)
         c["grasps"] += 1
         since_grasp = 0
-        if r.success:  # an object left the scene
-            futile = failed_here = frozenset()
-        else:
-            after = sim.observe().height_m
-            futile = kept_if_unchanged(futile, obs.height_m, after)
-            failed_here = futile_after(failed_here, target, obs.height_m, after)
-        if r.success:
+        if r.success:  # an object left the scene: nothing tried on it holds any more
             c["successes"] += 1
             c["removed"] += 1
             fails = 0
+            futile = failed_here = frozenset()
         else:
             fails += 1
+            after = sim.observe().height_m
+            futile = kept_if_unchanged(futile, obs.height_m, after)
+            failed_here = futile_after(failed_here, target, obs.height_m, after)
     gone = sim.outside_workspace()  # what the last action pushed or knocked off the table
     for k in gone:
         sim.remove_object(k)
