@@ -163,7 +163,7 @@ baselines:
   warm_start_crop_px: 64
   wang_goal_input: false
   wang_relaxed_grasp: false
-  gate_targets: 80
+  gate_targets: 150
   gate_min_objects: 10
   gate_max_objects: 25
   calibration_success: 0.8

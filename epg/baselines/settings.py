@@ -72,7 +72,7 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
     wang_relaxed_grasp: bool = False  # Wang's paper, Sec. III-A: grasp the peak of all Q values in training
     """Wang's training grasps act on the peak of the grasp Q over all objects (its paper's relaxation, Sec.
     III-A); False: on the goal's mask, as its code multiplies the grasp Q by the goal mask in every stage."""
-    gate_targets: int = 80  # greedy and random grasp trials on held-out training scenes (epg.baselines.gate)
+    gate_targets: int = 150  # greedy and random grasp trials on held-out training scenes (epg.baselines.gate)
     """Goals of held-out training scenes on which the trained grasp net's greedy grasp and a random grasp on the
     goal's mask are tried (the learning gate, ``epg.baselines.gate``); their greedy trials calibrate the grasp
     threshold. 0: neither (the threshold is ``grasp_q_threshold``)."""

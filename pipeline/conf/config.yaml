@@ -160,7 +160,7 @@ baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulato
   warm_start_crop_px: 64   # windows around each grasp (the net's receptive field: 45 px); 0: whole images
   wang_goal_input: false   # Wang's public code: goal-agnostic nets, the goal mask masks the grasp Q
   wang_relaxed_grasp: false  # Wang's paper, Sec. III-A: grasp the peak of all Q values in training
-  gate_targets: 80         # greedy and random grasp trials on held-out training scenes (epg.baselines.gate)
+  gate_targets: 150        # greedy and random grasp trials on held-out training scenes (epg.baselines.gate)
   gate_min_objects: 10     # the gate's piles: the evaluation's densities (10-25), of training objects
   gate_max_objects: 25
   calibration_success: 0.8  # the calibrated threshold: the score whose fitted chance of success is this

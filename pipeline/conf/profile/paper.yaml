@@ -35,7 +35,6 @@ baselines:
   steps: 6000           # Xu: ~1500 episodes in stages 1-2, then 500 push + 1000 grasp episodes alternating
   mixed_push_steps: 2000 # as EPG's push.steps
   warm_start_steps: 2000
-  gate_targets: 150
   threads: 16
 evaluate:
   seeds: 4               # paper: 4 seeds x round(300 / objects) rounds per object count
