@@ -196,6 +196,8 @@ stages:
       - epg/evaluation/stats.py
       - epg/execution.py
       - epg/gripper_geometry.py
+      - epg/methods/__init__.py
+      - epg/methods/spec.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
       - epg/models/checkpoint.py
@@ -227,6 +229,7 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
+      - epg/train/bandit.py
       - epg/train/push_learner.py
       - epg/train/push_settings.py
       - epg/train/push_train.py
@@ -414,6 +417,8 @@ stages:
       - epg/evaluation/stats.py
       - epg/execution.py
       - epg/gripper_geometry.py
+      - epg/methods/__init__.py
+      - epg/methods/spec.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
       - epg/models/checkpoint.py
@@ -445,6 +450,7 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
+      - epg/train/bandit.py
       - epg/train/push_learner.py
       - epg/train/push_settings.py
       - epg/train/push_train.py
@@ -691,13 +697,15 @@ stages:
       - reports/baselines/wang2022/curve.csv:
           cache: false
 
-  train_push_wang_grasp:  # Table I's "Wang (grasp) + ours (push)": our bandit against Wang's grasp module
+  train_push_wang_grasp:  # Table I's "Wang (grasp) + ours (push)": our bandit against Wang's grasp module, then its push-gain check
     cmd: python -m pipeline.train_push_baseline_grasp --grasp data/models/baselines/wang2022.pt --out data/models/baselines/pushnet_wang_grasp.pt --reports reports/baselines/pushnet_wang_grasp
     deps:
       - data/models/baselines/wang2022.pt
       - epg/action_space.py
+      - epg/baselines/factory.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
+      - epg/baselines/occupancy.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
@@ -706,6 +714,8 @@ stages:
       - epg/evaluation/stats.py
       - epg/execution.py
       - epg/gripper_geometry.py
+      - epg/methods/__init__.py
+      - epg/methods/spec.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
       - epg/models/checkpoint.py
@@ -720,6 +730,7 @@ stages:
       - epg/models/unet.py
       - epg/policy/decision.py
       - epg/policy/episodes.py
+      - epg/policy/factory.py
       - epg/policy/grasp_module.py
       - epg/policy/grasping.py
       - epg/policy/imagination.py
@@ -738,13 +749,13 @@ stages:
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
+      - epg/train/bandit.py
       - epg/train/push_learner.py
       - epg/train/push_settings.py
       - epg/train/push_train.py
       - epg/train/seeding.py
       - pipeline/common.py
       - pipeline/params.py
-      - pipeline/train_push.py
       - pipeline/train_push_baseline_grasp.py
     params:
       - sim
@@ -762,6 +773,8 @@ stages:
       - push.max_objects
       - push.masks
       - push.reach_m
+      - push.eval_targets
+      - push.eval_objects
       - push.twin_rotations
       - push.seed
       - push.threads
@@ -769,7 +782,11 @@ stages:
       - data/models/baselines/pushnet_wang_grasp.pt
       - reports/baselines/pushnet_wang_grasp/settings.json:
           cache: false
+      - reports/baselines/pushnet_wang_grasp/push_gain.json:
+          cache: false
       - reports/baselines/pushnet_wang_grasp/curve.png:
+          cache: false
+      - reports/baselines/pushnet_wang_grasp/episodes:
           cache: false
     metrics:
       - reports/baselines/pushnet_wang_grasp/metrics.json:
@@ -1013,6 +1030,7 @@ stages:
       - epg/baselines/factory.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
+      - epg/baselines/occupancy.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
@@ -1093,6 +1111,7 @@ stages:
       - epg/baselines/factory.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
+      - epg/baselines/occupancy.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
@@ -1175,6 +1194,7 @@ stages:
       - epg/baselines/factory.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
+      - epg/baselines/occupancy.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
@@ -1252,6 +1272,7 @@ stages:
       - epg/baselines/factory.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
+      - epg/baselines/occupancy.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
@@ -1332,6 +1353,7 @@ stages:
       - epg/baselines/factory.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
+      - epg/baselines/occupancy.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
@@ -1414,6 +1436,7 @@ stages:
       - epg/baselines/factory.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
+      - epg/baselines/occupancy.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
@@ -1492,6 +1515,7 @@ stages:
       - epg/baselines/factory.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
+      - epg/baselines/occupancy.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/devices.py
@@ -1574,6 +1598,7 @@ stages:
       - epg/baselines/factory.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
+      - epg/baselines/occupancy.py
       - epg/baselines/policy.py
       - epg/devices.py
       - epg/evaluation/results.py

@@ -31,13 +31,23 @@ def configs_for(task: str, es: EvalSettings, ps: PushSettings, row: Row, tau: fl
     "without"), and (goal task) with each further mask source where the row has ``mask_variants``."""
     if task not in row.tasks:
         raise ValueError(f"method {row.name!r} is not evaluated on the {task} task (its tasks: {row.tasks})")
-    rows = [Config(row.name, es.masks[0], ps.max, tau, ps.reach_m, row.method)]
+    # the baselines' codes gate their pushes by the goal's border occupancy on arranged scenes (Table III) only
+    gate = row.border_occupancy if task == "constrained" else None
+    rows = [Config(row.name, es.masks[0], ps.max, tau, ps.reach_m, row.method, gate)]
     if ps.max > 0 and task in row.no_push_tasks:  # with push.max = 0 the two are the same policy
         rows.append(Config(f"{row.name}_no_push", es.masks[0], 0, tau, ps.reach_m, row.method))
     if task == "goal" and row.mask_variants:
         rows += [Config(f"{row.name}_{m}", m, ps.max, tau, ps.reach_m, row.method)
                  for m in es.masks[1:] if m != es.masks[0]]
     return rows
+
+
+def config_record(config: Config) -> dict:
+    """A configuration as ``results.json`` records it: its fields, the border-occupancy gate only where it is set."""
+    d = asdict(config)
+    if d["border_occupancy"] is None:
+        del d["border_occupancy"]
+    return d
 
 
 def row_threshold(params: dict, row: Row, paths: dict[str, str]) -> float:
@@ -117,7 +127,7 @@ def main(argv: list[str] | None = None) -> None:
     summary = summarize(args.task, results)
     settings = {"method": args.method, "evaluate": asdict(es),
                 "push": {"max": ps.max, "tau": ps.tau, "reach_m": ps.reach_m},
-                "sim": asdict(sim_s), "critic_crop_px": crop, "configs": [asdict(c) for c in configs],
+                "sim": asdict(sim_s), "critic_crop_px": crop, "configs": [config_record(c) for c in configs],
                 "profile": str(params.get("profile", "default")), "workers": resolved_workers(workers, ex),
                 "executor": ex.kind}
     doc = {"task": args.task, "summary": summary, "settings": settings, "wall_s": wall, "units": results}

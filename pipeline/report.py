@@ -186,7 +186,9 @@ def main(argv: list[str] | None = None) -> None:
         "targets than random pushes has not learned where to push.",
         "",
         pushnet_check_table({"EPG (C6)": sm["train_push"],
-                             "non-equivariant twin": row_metrics.get("twins/train_push", {})}),
+                             "non-equivariant twin": row_metrics.get("twins/train_push", {}),
+                             "against Wang's grasp module (Wang (grasp) + EPG (push))":
+                                 row_metrics.get("baselines/pushnet_wang_grasp", {})}),
         "",
         "## Table II: clutter clearing (GSR and DR, %, without / with pushes)",
         "",
@@ -296,8 +298,10 @@ def _gate_note(m: dict) -> str:
                      f"{_rate(m.get('threshold_fitted_chance'))}; {m.get('threshold_trials')} of the greedy trials "
                      f"at or above it)")
     else:
-        threshold = (f"no score reached the calibration's chance of success (best fitted "
-                     f"{_rate(m.get('threshold_fitted_chance'))}): threshold 1, it grasps after `push.max` pushes")
+        threshold = (f"no score reached the calibration's chance of success: grasp threshold score >= "
+                     f"{m['threshold']:.3f}, where its fitted chance is highest ("
+                     f"{_rate(m.get('threshold_fitted_chance'))}; {m.get('threshold_trials')} of the greedy trials "
+                     f"at or above it)")
     return (f" Learning gate on {m['gate_targets']} goals of held-out training scenes: greedy grasps "
             f"{_rate(m['gate_greedy_success'])} [{100 * g[0]:.0f}, {100 * g[1]:.0f}] vs random grasps on the goal's "
             f"mask {_rate(m['gate_random_success'])} [{100 * r[0]:.0f}, {100 * r[1]:.0f}]: {verdict}; {threshold}.")

@@ -9,6 +9,23 @@ from pathlib import Path
 import pytest
 import torch
 
+# The longest tests (over 20 s each on 2 cores), run first: pytest-xdist hands tests out in collection order, and a
+# long test collected late runs alone at the end while the other worker idles.
+LONG_FIRST = (
+    "tests/test_pipeline.py::test_pipeline_end_to_end_on_tiny_settings",
+    "tests/evaluation/test_push_gain_tasks.py::test_the_check_is_the_same_on_every_executor_and_as_the_sequential_one",
+    "tests/data/test_store.py::test_ray_gives_the_pools_store_even_when_a_worker_is_killed_mid_collection",
+    "tests/test_execution.py::test_a_running_cluster_is_joined_by_its_address_and_left_running",
+    "tests/evaluation/test_tasks.py::test_results_do_not_depend_on_the_number_of_workers_or_the_executor",
+    "tests/evaluation/test_shared_rules.py::test_the_push_gain_scenes_give_the_same_records_with_fewer_drops",
+    "tests/test_execution.py::test_a_ray_task_lost_with_its_worker_is_rerun",
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {nodeid: i for i, nodeid in enumerate(LONG_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid, len(rank)))  # stable: the rest keep their order
+
 ROOT = Path(__file__).resolve().parents[1]
 
 torch.set_num_threads(1)

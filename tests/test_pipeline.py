@@ -120,6 +120,12 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path, python):
         assert ck["threshold"] == m["threshold"] and ck["goal_input"] is (method == "xu2021")
         goal = json.loads((reports / "evaluate" / method / "goal" / "results.json").read_text())
         assert {c["tau"] for c in goal["settings"]["configs"]} == {m["threshold"]}
+    # the mixed row's PushNet has train_push's check too, with Wang's grasp module imagining the grasps
+    mixed = json.loads((reports / "baselines/pushnet_wang_grasp/metrics.json").read_text())
+    mixed_gain = json.loads((reports / "baselines/pushnet_wang_grasp/push_gain.json").read_text())
+    assert mixed["steps"] == 2 and mixed["eval_targets"] == mixed_gain["targets"] == 1
+    assert mixed["eval_successes_pushnet"] == mixed_gain["pushnet"]["successes"]
+    assert "against Wang's grasp module" in report
     twin = yaml.safe_load((reports / "twins/train_push/params.yaml").read_text())
     assert twin["model"]["equivariant"] is False
     rows = json.loads((reports / "evaluate/wang2022/clearing/results.json").read_text())

@@ -66,8 +66,11 @@ def calibrate(greedy: list[tuple[float, bool]], chance: float, fallback: float) 
     fitted by isotonic regression on the greedy trials (trials of equal score pooled); the threshold is the lowest
     score whose fitted chance is at least ``chance``, so that, as with EPG's ``push.tau`` on CriticNet's score,
     the rule grasps when *this* grasp is likely enough to succeed. At least ``MIN_ABOVE`` trials must lie at or
-    above it; where no score gets there, the threshold is 1 (only a grasp scored 1 is taken before ``push.max``
-    pushes) and the flag is False. ``fallback`` (flag False) with fewer than ``MIN_ABOVE`` trials."""
+    above it. Where no score gets there (flag False), the threshold is the lowest score of the best-fitted level
+    that has ``MIN_ABOVE`` trials at or above it: the rule grasps at once where the net is as sure as it gets,
+    and pushes elsewhere, as both codes' hand-set thresholds are scores their nets reach (a threshold of 1 would
+    push ``push.max`` times before every grasp, which neither code does). ``fallback`` (flag False) with fewer
+    than ``MIN_ABOVE`` trials."""
     if len(greedy) < MIN_ABOVE:
         return fallback, float("nan"), 0, False
     q = np.clip([t[0] for t in greedy], 0.0, 1.0)
@@ -77,7 +80,9 @@ def calibrate(greedy: list[tuple[float, bool]], chance: float, fallback: float) 
     above = counts[::-1].cumsum()[::-1]  # trials at or above each level
     good = np.flatnonzero((fit >= chance) & (above >= MIN_ABOVE))
     if not len(good):
-        return 1.0, float(fit[-1]), int(counts[-1] if levels[-1] >= 1.0 else 0), False
+        eligible = np.flatnonzero(above >= MIN_ABOVE)  # index 0 at least: every trial is at or above it
+        i = int(eligible[np.argmax(fit[eligible])])  # argmax: the first (lowest) level of the best-fitted ones
+        return float(levels[i]), float(fit[i]), int(above[i]), False
     i = int(good[0])
     return float(levels[i]), float(fit[i]), int(above[i]), True
 

@@ -21,6 +21,7 @@ from epg.models.factory import build_criticnet, build_graspnet
 from epg.policy.grasp_module import EPGGraspModule
 from epg.sim.config import SimSettings
 from epg.sim.env import PushGraspSim
+from epg.train.bandit import bandit_env, new_bandit
 from epg.train.push_learner import CriticFineTuner
 from epg.train.push_settings import PushSettings
 from epg.train.push_train import train_push
@@ -29,7 +30,6 @@ from epg.train.settings import CriticTrainSettings
 
 def main(argv: list[str] | None = None) -> None:
     from pipeline.params import load_params, model_settings, section
-    from pipeline.train_push import bandit_env, new_bandit
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--params", default="params.yaml")

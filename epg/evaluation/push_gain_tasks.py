@@ -30,8 +30,8 @@ class CheckSetup:
     """What a worker needs to run a scene of the check (paths are absolute: a Ray worker runs elsewhere)."""
 
     sim: object  # SimSettings
-    graspnet: str
-    criticnet: str  # the fine-tuned CriticNet
+    graspnet: str  # "" with ``grasp_from``
+    criticnet: str  # the fine-tuned CriticNet ("" with ``grasp_from``)
     pushnet: str
     critic_crop_px: int
     masks: str  # "sim" or "depth"
@@ -41,6 +41,8 @@ class CheckSetup:
     n_pictures: int = 3
     seed: int = PUSH_GAIN_SCENES_SEED
     pushers: tuple[str, ...] = ("random", "pushnet")  # () with push.max = 0: only the no-push reference
+    grasp_from: tuple[str, str] = ()  # another grasp module: ("module:function" of (checkpoint, space) -> module,
+    # its checkpoint), e.g. a baseline's for the "Wang (grasp) + EPG (push)" row; (): GraspNet and CriticNet
 
 
 _W: dict = {}
@@ -57,13 +59,20 @@ def _init(setup: CheckSetup) -> None:
     from epg.sim.masks import mask_source
 
     torch.set_num_threads(1)  # one thread per worker, also in-process: results must not depend on the workers
-    graspnet, _ = load_checkpoint(setup.graspnet)
-    criticnet, _ = load_checkpoint(setup.criticnet)
+    if not setup.grasp_from:
+        graspnet, _ = load_checkpoint(setup.graspnet)
+        criticnet, _ = load_checkpoint(setup.criticnet)
     pushnet, _ = load_checkpoint(setup.pushnet, train=True)  # PushNet acts in train mode, as in the bandit
     sim = PushGraspSim(setup.sim)
     masks = mask_source(setup.masks)
-    grasp = EPGGraspModule(graspnet, criticnet, sim.space, setup.critic_crop_px)
-    criticnet.train()  # as in train_push: the fine-tuned CriticNet stays in train mode (it acts under no_grad)
+    if setup.grasp_from:
+        from epg.methods.spec import resolve
+
+        loader, path = setup.grasp_from
+        grasp = resolve(loader)(path, sim.space)
+    else:
+        grasp = EPGGraspModule(graspnet, criticnet, sim.space, setup.critic_crop_px)
+        criticnet.train()  # as in train_push: the fine-tuned CriticNet stays in train mode (it acts under no_grad)
     # scenes come with their own seeds: the generator only stands in for PushEpisodes' random scenes
     env = PushEpisodes(sim, GraspImagination(sim, grasp), masks, setup.max_pushes, 1, 1, "test",
                        np.random.default_rng(0))

@@ -59,6 +59,8 @@ class Config:
     tau: float  # the grasp threshold of the row's decision rule (EPG: push.tau; the baselines' Q threshold)
     reach_m: float = 0.12
     method: str = "epg"  # which nets and rule: a row of the methods registry (epg.methods)
+    border_occupancy: float | None = None  # push while the goal's border occupancy is above it (the baselines'
+    # rule on arranged scenes, ``epg.baselines.occupancy``); None: no such gate
 
 
 @dataclass(frozen=True)

@@ -16,12 +16,13 @@ MIXED_PUSHNET = "data/models/baselines/pushnet_wang_grasp.pt"
 
 
 def _baseline_row(method: str, label: str, order: int, path: str, table_i: dict, table_ii: dict,
-                  table_iii: tuple[int, ...]) -> Row:
-    """Xu et al. 2021 / Wang et al. 2022: its own grasp and push Q (one checkpoint), on every task."""
+                  table_iii: tuple[int, ...], border_occupancy: float) -> Row:
+    """Xu et al. 2021 / Wang et al. 2022: its own grasp and push Q (one checkpoint), on every task; on the
+    constrained task also its code's border-occupancy gate (``epg.baselines.occupancy``)."""
     return Row(method, label, label, order, ("goal", "clearing", "constrained"), (Net(method, path, BASELINE_LOADER),),
                "epg.baselines.factory:q_policy", **THRESHOLD, threshold_net=method, no_push_tasks=("goal", "clearing"),
                paper_table_i=table_i, paper_table_ii=table_ii, paper_table_iii=table_iii,
-               trained_by=(f"train_baseline_{method}",))
+               trained_by=(f"train_baseline_{method}",), border_occupancy=border_occupancy)
 
 
 ROWS = {
@@ -30,13 +31,13 @@ ROWS = {
         {10: (43.5, 49.9), 15: (33.9, 41.7), 20: (25.6, 40.8), 25: (24.6, 42.5)},
         {10: ((60.8, 60.6), (40.7, 40.8)), 15: ((57.5, 56.2), (29.3, 27.2)), 20: ((55.2, 51.1), (18.9, 17.9)),
          25: ((51.0, 51.4), (13.8, 14.6))},
-        (9, 4, 4, 5, 4, 3, 4, 4)),
+        (9, 4, 4, 5, 4, 3, 4, 4), border_occupancy=0.3),  # Xu's main.py l. 212
     "wang2022": _baseline_row(
         "wang2022", "Wang et al. 2022", 20, WANG,
         {10: (54.7, 42.9), 15: (47.9, 28.5), 20: (42.2, 27.9), 25: (39.2, 27.7)},
         {10: ((56.0, 54.1), (38.9, 35.2)), 15: ((59.5, 59.3), (31.6, 31.0)), 20: ((59.1, 57.6), (23.7, 22.5)),
          25: ((54.6, 60.2), (16.0, 23.8))},
-        (6, 7, 6, 5, 3, 4, 4, 5)),
+        (6, 7, 6, 5, 3, 4, 4, 5), border_occupancy=0.1),  # Wang's main.py l. 219
     "wang_grasp_epg_push": Row(
         "wang_grasp_epg_push", "Wang (grasp) + EPG (push)", "Wang (grasp) + ours (push)", 30, ("goal",),
         (Net("wang2022", WANG, BASELINE_LOADER), Net("pushnet", MIXED_PUSHNET, EPG_LOADER)),
@@ -74,10 +75,11 @@ STAGES = [
     Stage("train_push_wang_grasp", "pipeline.train_push_baseline_grasp",
           ("--grasp", WANG, "--out", MIXED_PUSHNET, "--reports", _MIXED),
           ("sim", "model", "baselines.mixed_push_steps",
-           Keys("push", but=("tau", "steps", "critic_lr", "critic_batch_size", "eval_targets", "eval_objects",
-                             "workers", "accelerator"))),
+           Keys("push", but=("tau", "steps", "critic_lr", "critic_batch_size", "workers", "accelerator"))),
           data=(WANG,), outs=(MIXED_PUSHNET,),
-          reports=(f"{_MIXED}/settings.json", f"{_MIXED}/curve.png"), metrics=(f"{_MIXED}/metrics.json",),
+          reports=(f"{_MIXED}/settings.json", f"{_MIXED}/push_gain.json", f"{_MIXED}/curve.png", f"{_MIXED}/episodes"),
+          metrics=(f"{_MIXED}/metrics.json",),
           plots=(f"{_MIXED}/curve.csv",),
-          comment="Table I's \"Wang (grasp) + ours (push)\": our bandit against Wang's grasp module"),
+          comment="Table I's \"Wang (grasp) + ours (push)\": our bandit against Wang's grasp module, then its "
+                  "push-gain check"),
 ]

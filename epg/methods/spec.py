@@ -60,6 +60,8 @@ class Row:
     paper_table_iii: tuple[int, ...] = ()  # successes of 10 per case 1-8 (real robot in the paper)
     trained_by: tuple[str, ...] = ()  # the DVC stages that train its nets (named in a missing checkpoint's error)
     config_method: str = ""  # the ``Config.method`` of its configurations (default: its name): whose policy runs
+    border_occupancy: float | None = None  # constrained task: push while the goal's border occupancy is above it
+    # (Xu's and Wang's codes on arranged scenes, ``epg.baselines.occupancy``); None: no such gate
 
     @property
     def method(self) -> str:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from epg.baselines.gate import MIN_ABOVE, GateResult, calibrate, run_gate
+from epg.baselines.gate import MIN_ABOVE, GateResult, calibrate, isotonic, run_gate
 from epg.baselines.nets import BaselineNets
 from epg.baselines.network import QNetSettings
 from epg.baselines.policy import QGraspModule
@@ -31,9 +31,26 @@ def test_calibration_clips_the_score_and_pools_ties():
     # Q above 1 is scored 1 by the rule: the threshold is a score in [0, 1]
     t, chance, n, met = calibrate([(1.7, True)] * 20 + [(0.2, False)] * 20, 0.8, fallback=0.5)
     assert (t, chance, n, met) == (1.0, 1.0, 20, True)
-    # ten trials share the top score and half of them fail: their pooled chance is 0.5, under 0.8
+    # ten trials share the top score and half of them fail: their pooled chance is 0.5, under 0.8, and the best
     t, chance, n, met = calibrate([(0.9, i % 2 == 0) for i in range(10)] + [(0.5, False)] * 10, 0.8, 0.3)
-    assert not met and t == 1.0 and chance == pytest.approx(0.5)
+    assert not met and t == pytest.approx(0.9) and chance == pytest.approx(0.5) and n == 10
+
+
+def test_a_chance_no_score_reaches_gives_the_score_where_the_net_is_surest():
+    # as Wang's 150-goal gate of 2026-12-18: the fitted chance rises to 0.79 from Q 0.87 (19 trials), never 0.8.
+    # The threshold is that score, not 1 (which no score reaches: it would push push.max times before any grasp)
+    rng = np.random.default_rng(0)
+    trials = [(float(q), bool(rng.random() < 0.79)) for q in np.linspace(0.87, 0.99, 19)]
+    trials += [(float(q), bool(rng.random() < 0.4)) for q in np.linspace(0.2, 0.86, 131)]
+    t, chance, n, met = calibrate(trials, 0.8, fallback=0.5)
+    assert not met and chance < 0.8 and n >= MIN_ABOVE and t < 1.0
+    assert sum(q >= t for q, _ in trials) == n
+    # no level with MIN_ABOVE trials at or above it fits better, and the level below it fits worse
+    levels, inverse, counts = np.unique([a for a, _ in trials], return_inverse=True, return_counts=True)
+    fit = isotonic(np.bincount(inverse, weights=[float(b) for _, b in trials]) / counts, counts)
+    eligible = counts[::-1].cumsum()[::-1] >= MIN_ABOVE
+    i = int(np.searchsorted(levels, t))
+    assert levels[i] == t and chance == fit[eligible].max() == fit[i] and fit[i - 1] < chance
 
 
 def test_calibration_without_enough_trials_falls_back_and_says_so():
@@ -41,7 +58,8 @@ def test_calibration_without_enough_trials_falls_back_and_says_so():
     assert (t, n, met) == (0.7, 0, False) and np.isnan(chance)
     # a high chance on fewer than MIN_ABOVE trials at the top is not enough
     trials = [(0.99, True)] * (MIN_ABOVE - 1) + [(0.5, i % 2 == 0) for i in range(40)]
-    assert calibrate(trials, 0.8, 0.7)[3] is False
+    t, chance, n, met = calibrate(trials, 0.8, 0.7)
+    assert not met and (t, n) == (0.5, 49) and chance == pytest.approx(0.5)
 
 
 def test_the_gate_passes_only_when_greedy_beats_random_beyond_its_interval():

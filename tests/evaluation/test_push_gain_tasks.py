@@ -56,24 +56,43 @@ def test_the_check_is_the_same_on_every_executor_and_as_the_sequential_one(tiny_
     assert _same(one, run_check(setup, n, workers=2, executor=ExecutorSettings(kind="ray")))
 
 
-def test_without_pushes_only_the_reference_is_counted(tiny_checkpoints):
+@pytest.mark.parametrize("grasp", ["epg", "baseline"])
+def test_without_pushes_only_the_reference_is_counted(tiny_checkpoints, tmp_path, grasp):
     """The reference "none" has 0 successes because of which targets are taken: exactly the visible objects whose
-    first imagined grasp fails, checked here on fresh drops of the scene with the Grasp Imagination Module alone."""
+    first imagined grasp fails, checked here on fresh drops of the scene with the Grasp Imagination Module alone,
+    over EPG's GraspNet and CriticNet or (``grasp_from``, the "Wang (grasp) + EPG (push)" row) a baseline's grasp
+    module."""
     from epg.models.checkpoint import load_checkpoint
     from epg.policy.grasp_module import EPGGraspModule
     from epg.policy.imagination import GraspImagination
     from epg.sim.env import PushGraspSim
 
-    setup = _setup(tiny_checkpoints, pushers=())
+    if grasp == "baseline":
+        import torch
+
+        from epg.baselines.factory import q_grasp_module
+        from epg.baselines.nets import BaselineNets
+        from epg.baselines.network import QNetSettings
+
+        torch.manual_seed(0)
+        path = str(BaselineNets("wang2022", False, QNetSettings(stem_width=4, growth=4, layers_per_block=(1,),
+                                                                  head_width=4)).save(tmp_path / "wang.pt"))
+        setup = CheckSetup(SIM, "", "", tiny_checkpoints["pushnet"], 0, "sim", 2, 0.12, (4, 5), pushers=(),
+                           grasp_from=("epg.baselines.factory:q_grasp_module", path))
+    else:
+        setup = _setup(tiny_checkpoints, pushers=())
     summary, pictures = run_check(setup, 2, workers=1)
     assert summary["targets"] == len(summary["episodes"]) == 2 and pictures == []
     assert "pushnet" not in summary and "random" not in summary and summary["none"]["pushes"] == 0
-    graspnet, criticnet = (load_checkpoint(tiny_checkpoints[name])[0] for name in ("graspnet", "criticnet"))
     taken = {(e["scene"], e["object"]): e["before"] for e in summary["episodes"]}
     last = max(taken)
     with PushGraspSim(SIM) as sim:
-        grasp = EPGGraspModule(graspnet, criticnet, sim.space, 16)
-        criticnet.train()  # as the check's workers
+        if grasp == "baseline":
+            module = q_grasp_module(path, sim.space)
+        else:
+            graspnet, criticnet = (load_checkpoint(tiny_checkpoints[name])[0] for name in ("graspnet", "criticnet"))
+            module = EPGGraspModule(graspnet, criticnet, sim.space, 16)
+            criticnet.train()  # as the check's workers
         for scene in range(last[0] + 1):
             n = (4, 5)[scene % 2]
             sim.reset_scene(n, seed=setup.seed + scene, split="test")
@@ -83,7 +102,7 @@ def test_without_pushes_only_the_reference_is_counted(tiny_checkpoints):
                 sim.reset_scene(n, seed=setup.seed + scene, split="test")  # each target on a fresh drop
                 obs = sim.observe()
                 visible = (obs.label == obj).any()
-                g = GraspImagination(sim, grasp).imagine(obj, obs) if visible else None
+                g = GraspImagination(sim, module).imagine(obj, obs) if visible else None
                 assert ((scene, obj) in taken) == (visible and not g.success), (scene, obj)
                 if (scene, obj) in taken:
                     assert g.score == pytest.approx(taken[scene, obj], abs=1e-6)
