@@ -183,7 +183,9 @@ def main(argv: list[str] | None = None) -> None:
         "Held-out scenes of test objects, targets whose first imagined grasp fails; from the same state, up to "
         "`push.max` pushes by PushNet (its best candidate push) and by random candidate pushes, each until the "
         "imagined grasp succeeds; a push that moved nothing is not chosen again. A PushNet that frees no more "
-        "targets than random pushes has not learned where to push.",
+        "targets than random pushes has not learned where to push. The same scenes for every row; the targets "
+        "are those whose first imagined grasp fails under the row's own grasp module (for the PushNet trained "
+        "against Wang's grasp module, Wang's).",
         "",
         pushnet_check_table({"EPG (C6)": sm["train_push"],
                              "non-equivariant twin": row_metrics.get("twins/train_push", {}),
@@ -204,7 +206,10 @@ def main(argv: list[str] | None = None) -> None:
         "",
         "The paper ran these on a real robot with its own layouts; ours are the eight simulated layouts of "
         "`epg/sim/constrained.py`, where no grasp on the target succeeds before a push (checked by simulating "
-        "every mask pixel x 18 orientations at layout seeds 0-2 in the tests).",
+        "every mask pixel x 18 orientations at layout seeds 0-2 in the tests). Rows with a border-occupancy gate "
+        "(their codes' rule on arranged scenes, `epg/baselines/occupancy.py`) also push while the goal's border "
+        "occupancy is above it: " + (", ".join(f"{r.label} {r.border_occupancy}" for r in registry.values()
+                                               if r.border_occupancy is not None) or "none") + ".",
         "",
         table_three(_merged(ev, rows, "constrained"), list(es_con["constrained_cases"]), registry, failed),
         "",
