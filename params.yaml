@@ -156,7 +156,7 @@ baselines:
   min_objects: 5
   max_objects: 15
   replay_size: 500
-  mixed_push_steps: 100
+  mixed_push_steps: 900
   warm_start_steps: 1500
   warm_start_batch: 16
   warm_start_lr: 0.001

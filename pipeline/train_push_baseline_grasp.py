@@ -62,7 +62,8 @@ def main(argv: list[str] | None = None) -> None:
         history = train_push(env, learner, _NoFineTuning(), ps, sim_s.push_distance_m, act_rng) if ps.max else []
         save_checkpoint(args.out, pushnet, ms)
         write_curve(history, reports)
-        # the push-gain check, as train_push's (same scenes and targets), with Wang's grasp module imagining the grasps
+        # the push-gain check, as train_push's (same scenes; the targets are those whose first grasp, imagined
+        # with Wang's grasp module, fails)
         setup = CheckSetup(sim_s, "", "", os.path.abspath(args.out), 0, ps.masks, ps.max, ps.reach_m,
                            tuple(ps.eval_objects), pushers=PUSHERS if ps.max > 0 else (),
                            grasp_from=(loader, os.path.abspath(args.grasp)))

@@ -153,7 +153,7 @@ baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulato
   min_objects: 5
   max_objects: 15
   replay_size: 500
-  mixed_push_steps: 100    # our bandit's steps against Wang's grasp module (EPG's own: push.steps, 900)
+  mixed_push_steps: 900    # our bandit's steps against Wang's grasp module (as EPG's own push.steps)
   warm_start_steps: 1500   # supervised steps on the grasp store's trials first (0: none); 2.7 min
   warm_start_batch: 16
   warm_start_lr: 0.001
