@@ -16,6 +16,7 @@ sim:
   finger_friction: 1.2
   rolling_friction: 0.0005
   rest_check_s: 1.0
+  push_rest_check_s: 0.25
   rest_tol_m: 0.0005
   gripper:
     opening_m: 0.085

@@ -1,12 +1,12 @@
 """Rest check after a push: how long its window must be for pushed scenes to stay at rest, and what it costs.
 
 For each window length, the same pushes (random directions, starting 6 cm behind a target's centre, on 15-object
-test scenes settled as usual) end with a rest check of that window (``sim.rest_check_s``, swapped in after the
-scene's reset, so the scenes are those of the default settings); after each push every object is woken and stepped
+test scenes settled as usual) end with a rest check of that window (``sim.push_rest_check_s``; the scenes are
+those of the default settings); after each push every object is woken and stepped
 1 s, and the largest displacement is what the tests bound (2 mm: a scene called settled must not move more when
 touched). Prints pushes/s, physics steps per push and the displacement statistics per window.
 
-    python -m epg.bench.rest_check                      # windows 1.0, 0.5, 0.25 s; 30 scenes x 4 pushes
+    python -m epg.bench.rest_check                      # windows 0.25, 0.5, 1.0 s; 30 scenes x 4 pushes
     python -m epg.bench.rest_check --windows 1.0 0.25 --scenes 50
 """
 
@@ -33,9 +33,12 @@ def moved_when_woken_mm(sim: PushGraspSim, seconds: float = 1.0) -> float:
     return 1000 * max(np.linalg.norm(np.array(after[k][0]) - before[k]) for k in before)
 
 
-def run(window_s: float, scenes: int, pushes_per_scene: int, objects: int = 15) -> dict:
+def run(window_s: float | None = None, scenes: int = 30, pushes_per_scene: int = 4, objects: int = 15) -> dict:
+    """``window_s``: the pushes' rest-check window (None: the default ``sim.push_rest_check_s``)."""
     settings = SimSettings().validate()
-    after_reset = dataclasses.replace(settings, rest_check_s=window_s).validate()
+    if window_s is None:
+        window_s = settings.push_rest_check_s
+    after_reset = dataclasses.replace(settings, push_rest_check_s=window_s).validate()
     rng = np.random.default_rng(0)  # the same pushes for every window
     seconds, moved, steps, gave_up = 0.0, [], 0, 0
     with PushGraspSim(settings) as sim:
@@ -43,7 +46,7 @@ def run(window_s: float, scenes: int, pushes_per_scene: int, objects: int = 15) 
             sim.s = settings
             sim.reset_scene(objects, seed=seed, split="test")
             obs = sim.observe()
-            sim.s = after_reset  # the pushes' rest checks (settle reads the window from the settings)
+            sim.s = after_reset  # the pushes' rest checks (push reads the window from the settings)
             for k in list(sim.objects)[:pushes_per_scene]:
                 ys, xs = np.nonzero(obs.label == k)
                 th = rng.uniform(0, 2 * np.pi)
@@ -68,7 +71,7 @@ def run(window_s: float, scenes: int, pushes_per_scene: int, objects: int = 15) 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--windows", type=float, nargs="+", default=[1.0, 0.5, 0.25])
+    ap.add_argument("--windows", type=float, nargs="+", default=[0.25, 0.5, 1.0])
     ap.add_argument("--scenes", type=int, default=30)
     ap.add_argument("--pushes", type=int, default=4, help="pushes per scene")
     args = ap.parse_args(argv)

@@ -138,7 +138,7 @@ class SimActions:
         g.move_tip(end[0], end[1], h + 0.08, yaw)
         self.step(15)
         g.park()
-        steps = n + 15 + self.settle(max_steps=240)
+        steps = n + 15 + self.settle(max_steps=240, window_s=self.s.push_rest_check_s)
         after = self.object_poses()
         moved = {k: float(np.linalg.norm(np.array(after[k][0][:2]) - before[k])) for k in before if k in after}
         return PushResult(moved, False, self.outside_workspace(), steps)

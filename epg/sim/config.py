@@ -41,6 +41,10 @@ class SimSettings:
     """Without rolling friction, cylinders and blobs roll out of the workspace."""
     rest_check_s: float = 1.0
     """A scene is called settled only if no object then moves more than ``rest_tol_m`` over this long."""
+    push_rest_check_s: float = 0.25
+    """The rest check's window after a push (resets, layouts and executed grasps use ``rest_check_s``). Measured
+    with ``python -m epg.bench.rest_check`` (61 pushes on 15-object test scenes): 0.25 s gives 1.5x the pushes per
+    second of 1 s, and the pushed scenes stay within the tests' 2 mm when woken (worst 1.6 mm; 2.0 mm at 1 s)."""
     rest_tol_m: float = 0.0005
     """A quarter of the 2 mm the tests allow over a further second with every object awake: a slow creep or the
     start of a topple moves a few tenths of a millimetre in the first second (measured)."""
@@ -51,7 +55,7 @@ class SimSettings:
         if self.image_size < 16 or self.image_size % 2:
             problems.append(f"sim.image_size must be an even number >= 16 (got {self.image_size})")
         for name in ("workspace_m", "push_distance_m", "push_height_m", "lift_height_m", "grip_force_n", "timestep_s",
-                     "rest_check_s", "rest_tol_m"):
+                     "rest_check_s", "push_rest_check_s", "rest_tol_m"):
             if getattr(self, name) <= 0:
                 problems.append(f"sim.{name} must be positive (got {getattr(self, name)})")
         if not 0.0 <= self.primitive_fraction <= 1.0:

@@ -18,8 +18,9 @@ from epg.sim.objects import ObjectSpec, objects_of, spawn
 WALL_HEIGHT_M = 0.3
 REST_TRIES = 8  # speed phase + rest check, repeated while the check sees motion
 PRIMITIVE_FAMILIES = ("box", "cylinder", "prism")
-MAX_REDRAWS = 4  # new drops of a pile that will not come to rest
-REST_END_LIN_M_S, REST_END_ANG_RAD_S = 0.002, 0.05  # speeds at the end of a rest check that still count as rest
+MAX_REDRAWS = 12  # new drops of a pile that will not come to rest (about 1 drop in 4 keeps creeping, measured)
+# the end of a rest check: drift (m/s, over its last REST_END_S) and turning speed (rad/s) that still count as rest
+REST_END_LIN_M_S, REST_END_ANG_RAD_S, REST_END_S = 0.0004, 0.05, 0.25
 
 
 @dataclass(frozen=True)
@@ -159,13 +160,15 @@ class PushGraspSim(SimActions):
             p.stepSimulation(physicsClientId=self.client)
 
     def settle(self, max_steps: int = 480, lin_tol: float = 0.01, ang_tol: float = 0.2, chunk: int = 12,
-               wake_all: bool = False, rest_tries: int | None = None) -> int:
+               wake_all: bool = False, rest_tries: int | None = None, window_s: float | None = None) -> int:
         """Step until the scene is at rest, then put every object to sleep; returns the steps taken.
 
         At rest means: every speed is under ``lin_tol`` (m/s) / ``ang_tol`` (rad/s), and then a check window of
-        ``sim.rest_check_s`` in which no object moves more than ``sim.rest_tol_m``. The speed test alone is not
-        enough: an object balanced on an edge can be slow for a moment and then topple, and forcing it to sleep
-        would freeze it mid-fall (measured before this check: 14 of 40 test scenes had an object move more than
+        ``window_s`` (default ``sim.rest_check_s``) in which no object moves more than ``sim.rest_tol_m`` and at
+        whose end no object still drifts (``_still_at_end``: a creep or a topple that starts within the window;
+        without it, scenes moved up to 6 mm when woken, measured). The speed test alone is not enough: an object
+        balanced on an edge can be slow for a moment and then topple, and forcing it to sleep would freeze it
+        mid-fall (measured before this check: 14 of 40 test scenes had an object move more than
         2 mm, up to 3.3 cm, when woken and stepped 1 s). ``wake_all`` wakes every object for the check (a new
         pile); otherwise only the objects Bullet keeps awake, those a push or grasp touched and whatever rests on
         them (Bullet wakes whole contact islands), are simulated, which keeps pushes cheap. ``max_steps`` bounds
@@ -174,7 +177,7 @@ class PushGraspSim(SimActions):
         """
         steps = 0
         self.last_settle_ok = False
-        check_steps = max(1, int(round(self.s.rest_check_s / self.s.timestep_s)))
+        check_steps = max(1, int(round((window_s or self.s.rest_check_s) / self.s.timestep_s)))
         for _ in range(rest_tries or REST_TRIES):
             phase = 0
             while phase < max_steps:
@@ -186,16 +189,16 @@ class PushGraspSim(SimActions):
             if wake_all:
                 self.wake_objects()
             before = self._positions()
+            trail = [before]  # positions after each chunk of the window
             moved = 0.0
             for done in range(0, check_steps, chunk):
                 self.step(min(chunk, check_steps - done))
-                moved = max(moved, self._max_displacement(before))
+                trail.append(self._positions())
+                moved = max(moved, _max_displacement(trail[-1], before))
                 if moved > self.s.rest_tol_m:
                     break
             steps += done + min(chunk, check_steps - done)
-            # a slow start of a topple or a roll can stay under the tolerance for the whole window: it must also
-            # have stopped at the end of it
-            if moved <= self.s.rest_tol_m and self._speeds_below(REST_END_LIN_M_S, REST_END_ANG_RAD_S):
+            if moved <= self.s.rest_tol_m and self._still_at_end(trail, chunk):
                 self.last_settle_ok = True
                 break
         self.sleep_objects()
@@ -209,9 +212,15 @@ class PushGraspSim(SimActions):
         return np.array([p.getBasePositionAndOrientation(o.body, physicsClientId=self.client)[0]
                          for o in self.objects.values()]).reshape(-1, 3)
 
-    def _max_displacement(self, before: np.ndarray) -> float:
-        now = self._positions()
-        return float(np.linalg.norm(now - before, axis=1).max()) if len(now) else 0.0
+    def _still_at_end(self, trail: list[np.ndarray], chunk: int) -> bool:
+        """Whether the window ended at rest: no object drifting (its displacement over the window's last
+        ``REST_END_S``, not its instantaneous speed, which jitters at rest) faster than ``REST_END_LIN_M_S``, and no
+        object turning faster than ``REST_END_ANG_RAD_S``. A slow start of a topple or a roll can stay under the
+        window's tolerance; it is still moving at the end of it (measured: every scene that moved more than 1 mm
+        when woken after passing the window alone drifted at 0.5-1.4 mm/s at its end)."""
+        back = min(len(trail) - 1, max(1, int(round(REST_END_S / (chunk * self.s.timestep_s)))))
+        drift_m_s = _max_displacement(trail[-1], trail[-1 - back]) / (back * chunk * self.s.timestep_s)
+        return drift_m_s <= REST_END_LIN_M_S and self._speeds_below(np.inf, REST_END_ANG_RAD_S)
 
     def wake_objects(self) -> None:
         for o in self.objects.values():
@@ -277,3 +286,8 @@ class PushGraspSim(SimActions):
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _max_displacement(now: np.ndarray, before: np.ndarray) -> float:
+    """Largest distance (m) between two position arrays ``(n_objects, 3)`` of the same objects."""
+    return float(np.linalg.norm(now - before, axis=1).max()) if len(now) else 0.0

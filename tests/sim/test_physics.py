@@ -157,6 +157,27 @@ def test_reset_scenes_are_really_at_rest(sim, n_objects):
     assert max(moved) <= 2.0, moved
 
 
+# Scenes that the rest check used to pass although they moved 2.6-6 mm when woken: a cylinder rolling at 1.4 mm/s
+# at the end of the window, objects starting to topple (the window's end-speed test allowed 2 mm/s).
+@pytest.mark.parametrize(("n_objects", "seed", "split"), [(10, 112, "test"), (15, 106, "test"), (25, 102, "train"),
+                                                          (25, 104, "train")])
+def test_scenes_that_crept_at_the_end_of_the_rest_check_are_settled_now(sim, n_objects, seed, split):
+    sim.reset_scene(n_objects, seed=seed, split=split)
+    assert sim.last_settle_ok
+    assert moved_when_woken_mm(sim) <= 2.0
+
+
+def test_rest_check_rejects_a_window_that_ends_drifting(sim):
+    """Under the window's tolerance over its length, but drifting at 1 mm/s at its end: not at rest."""
+    sim.load_layout([Placement(CUBE, 0.0, 0.0, 0.0)])
+    dt, chunk = sim.s.timestep_s, 12
+    times = np.arange(21) * chunk * dt  # a 1 s window in 12-step chunks
+    still = [np.array([[0.0, 0.0, 0.0]]) for _ in times]
+    ramp = [np.array([[max(0.0, t - 0.75) * 0.001, 0.0, 0.0]]) for t in times]  # 0.25 mm in the last 0.25 s
+    assert sim._still_at_end(still, chunk)
+    assert not sim._still_at_end(ramp, chunk)
+
+
 def test_scene_after_a_push_is_at_rest(sim):
     rng = np.random.default_rng(0)
     moved = []
@@ -179,11 +200,6 @@ def test_scene_after_a_push_is_at_rest(sim):
 
 
 @pytest.mark.slow
-# A known defect, kept visible: over 100 scenes per split the worst scene moves 2.6-2.7 mm when woken (limit 2 mm).
-# The fix is the settling/rest check itself (issue "the whole default run in under an hour": a rest check that
-# ends when the scene is provably at rest), which changes every simulated output and so reruns the default run.
-# strict: the test fails as soon as the settling is fixed, so this mark must then be removed.
-@pytest.mark.xfail(strict=True, reason="known defect: reset scenes can move up to 2.7 mm when woken (limit 2 mm)")
 @pytest.mark.parametrize("split", ["train", "test"])
 def test_many_reset_scenes_are_really_at_rest(sim, split):
     """The same check over 20 seeds per object count, both object splits (minutes: -m slow)."""
@@ -193,19 +209,11 @@ def test_many_reset_scenes_are_really_at_rest(sim, split):
 
 
 @pytest.mark.slow
-# A known defect, kept visible like the one above: over 61 pushes on 30 test scenes (epg.bench.rest_check), one
-# pushed scene moves 8.1 mm when woken (limit 2 mm), whatever the rest check's window (1, 0.5 or 0.25 s).
-# strict: the test fails as soon as it is fixed, so this mark must then be removed.
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="known defect: one of 61 pushed scenes moves 8.1 mm when woken (limit 2 mm)")
 def test_many_pushed_scenes_are_really_at_rest():
+    """61 unblocked pushes on 30 test scenes (``epg.bench.rest_check``, the default window after a push): none
+    leaves a scene that moves more than 2 mm when woken."""
     from epg.bench.rest_check import LIMIT_MM, run
 
-    r = run(window_s=1.0, scenes=30, pushes_per_scene=4)
-    # not AssertionErrors, so that they fail the test instead of passing as the expected failure: too few pushes,
-    # or a defect grown beyond the known one (1 scene, 8.1 mm)
-    if r["pushes"] < 50:
-        raise RuntimeError(f"only {r['pushes']} of the pushes ran unblocked: {r}")
-    if r["over_limit"] > 1 or r["max_mm"] > 10.0:
-        raise RuntimeError(f"pushed scenes moved more than the known defect: {r}")
+    r = run(scenes=30, pushes_per_scene=4)
+    assert r["pushes"] >= 50, r  # enough pushes ran unblocked for the check to mean something
     assert r["max_mm"] <= LIMIT_MM, r
