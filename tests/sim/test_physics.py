@@ -178,6 +178,32 @@ def test_rest_check_rejects_a_window_that_ends_drifting(sim):
     assert not sim._still_at_end(ramp, chunk)
 
 
+def test_rest_check_accepts_jitter_that_goes_nowhere(sim):
+    """A resting pile jitters: +-0.1 mm from chunk to chunk (about 2 mm/s of instantaneous speed, what the old end
+    test judged) but no drift; at rest."""
+    sim.load_layout([Placement(CUBE, 0.0, 0.0, 0.0)])
+    jitter = [np.array([[1e-4 * (k % 2), 0.0, 0.0]]) for k in range(21)]
+    assert sim._still_at_end(jitter, 12)
+
+
+def test_a_push_ends_with_the_push_window_not_the_reset_window(sim):
+    """The rest check after a push lasts ``sim.push_rest_check_s``: a push that touches nothing costs exactly the
+    longer window's extra steps when the window grows."""
+    import dataclasses
+
+    steps, settings = [], sim.s
+    try:
+        for window in (0.25, 0.5):
+            sim.s = dataclasses.replace(settings, push_rest_check_s=window)
+            sim.load_layout([Placement(CUBE, 0.1, 0.1, 0.0)])
+            r = sim.push(-0.1, -0.1, 0.0)  # along +x at y = -0.1: far from the cube
+            assert not r.blocked and max(r.moved_m.values()) < 1e-6
+            steps.append(r.physics_steps)
+    finally:
+        sim.s = settings
+    assert steps[1] - steps[0] == round(0.25 / settings.timestep_s)
+
+
 def test_scene_after_a_push_is_at_rest(sim):
     rng = np.random.default_rng(0)
     moved = []

@@ -7,14 +7,14 @@ baselines:
   gamma: 0.5
   gate_max_objects: 25
   gate_min_objects: 10
-  gate_targets: 80
+  gate_targets: 150
   grasp_fraction: 0.4
   grasp_q_threshold: 0.8
   lr: 0.0001
   max_objects: 15
   max_pushes: 5
   min_objects: 5
-  mixed_push_steps: 100
+  mixed_push_steps: 900
   push_fraction: 0.3
   push_gain_margin: 0.1
   replay_size: 500
@@ -146,6 +146,7 @@ sim:
   primitive_fraction: 0.35
   push_distance_m: 0.1
   push_height_m: 0.012
+  push_rest_check_s: 0.25
   push_speed_m_s: 0.25
   render_rgb: true
   rest_check_s: 1.0
