@@ -234,6 +234,7 @@ stages:
       - epg/train/push_settings.py
       - epg/train/push_train.py
       - epg/train/seeding.py
+      - pipeline/bandit.py
       - pipeline/common.py
       - pipeline/params.py
       - pipeline/train_push.py
@@ -455,6 +456,7 @@ stages:
       - epg/train/push_settings.py
       - epg/train/push_train.py
       - epg/train/seeding.py
+      - pipeline/bandit.py
       - pipeline/common.py
       - pipeline/params.py
       - pipeline/train_push.py
@@ -520,6 +522,10 @@ stages:
       - epg/devices.py
       - epg/evaluation/stats.py
       - epg/gripper_geometry.py
+      - epg/methods/__init__.py
+      - epg/methods/baselines.py
+      - epg/methods/epg.py
+      - epg/methods/spec.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
       - epg/models/checkpoint.py
@@ -617,6 +623,10 @@ stages:
       - epg/devices.py
       - epg/evaluation/stats.py
       - epg/gripper_geometry.py
+      - epg/methods/__init__.py
+      - epg/methods/baselines.py
+      - epg/methods/epg.py
+      - epg/methods/spec.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
       - epg/models/checkpoint.py
@@ -754,6 +764,7 @@ stages:
       - epg/train/push_settings.py
       - epg/train/push_train.py
       - epg/train/seeding.py
+      - pipeline/bandit.py
       - pipeline/common.py
       - pipeline/params.py
       - pipeline/train_push_baseline_grasp.py
@@ -1778,6 +1789,7 @@ stages:
       - epg/methods/epg.py
       - epg/methods/spec.py
       - epg/report/evaluation.py
+      - epg/report/training_notes.py
       - epg/tracking.py
       - pipeline/common.py
       - pipeline/outputs.py

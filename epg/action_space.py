@@ -26,6 +26,7 @@ import cv2
 import numpy as np
 
 GRASP_PERIOD_RAD = np.pi
+TABLE_HEIGHT_M = 0.004  # height-map values below this count as table (the simulator's grasp checks, push candidates)
 PUSH_PERIOD_RAD = 2 * np.pi
 
 

@@ -48,6 +48,10 @@ class ExecutorSettings:  # where collect and evaluation run tasks (epg/execution
             raise ValueError(f"executor.kind must be one of {KINDS} (got {self.kind!r})")
         if self.max_retries < 0:
             raise ValueError(f"executor.max_retries must be >= 0 (got {self.max_retries})")
+        if self.address is not None and (self.address.startswith("ray://") or not self.address.strip()):
+            raise ValueError(f"executor.address must be \"auto\" or the head's host:port, not {self.address!r} "
+                             "(Ray Client addresses, ray://..., are not supported: run the stage on a node of the "
+                             "cluster)")
         if self.kind == "ray" and importlib.util.find_spec("ray") is None:  # not imported: see start_ray
             raise ValueError("executor.kind=ray but Ray is not installed: `pip install 'ray[default]'` (the "
                              "project's install.sh installs it)")

@@ -7,10 +7,9 @@ import subprocess
 from pathlib import Path
 
 from epg.evaluation.results import push_gain
-from epg.methods import all_rows, all_stages, results_dir
+from epg.methods import all_rows, all_stages, main_row, metrics_folder, resolve, results_dir, stage_named
 from epg.methods.epg import study_stages
 from epg.report.evaluation import (
-    percent,
     push_gain_chart,
     push_gain_table,
     pushnet_check_table,
@@ -21,23 +20,23 @@ from epg.report.evaluation import (
     table_two,
     table_two_counts,
 )
+from epg.report.training_notes import budget
 from pipeline.common import stage_parser
 from pipeline.outputs import read_json
 
-STAGES = ("collect", "train_grasp", "train_critic", "train_push")  # EPG's: their metrics are always read
+
+def _main_stages() -> tuple[str, ...]:
+    """The collection and the main row's (EPG's) training stages: their metrics are always read."""
+    return ("collect", *main_row().trained_by)
 
 
 def _training_stages() -> dict[str, str]:
     """{reports folder: stage} of every other row's training stage (registry order)."""
     out = {}
-    study = {s.name for s in study_stages()}  # their page is study_report's
+    skip = {s.name for s in study_stages()} | set(_main_stages())  # the study's page is study_report's
     for stage in all_stages():
-        if stage.name in study:
-            continue
-        for m in stage.metrics:
-            folder = m.removeprefix("reports/").removesuffix("/metrics.json")
-            if stage.name not in STAGES:
-                out[folder] = stage.name
+        if stage.name not in skip and stage.metrics:
+            out[metrics_folder(stage)] = stage.name
     return out
 
 
@@ -55,7 +54,8 @@ def _gains(ev: dict, rows: dict) -> dict:
     units = list(ev["goal"]["units"]) + [u for by in rows.values() if "goal" in by for u in by["goal"]["units"]]
     configs = {u["config"] for u in units}
     pairs = {r.label: r.gain_pair for r in all_rows().values() if r.gain_pair}
-    pairs = dict(sorted(pairs.items(), key=lambda kv: kv[1][0] != "epg"))  # EPG's series first
+    main = main_row().name
+    pairs = dict(sorted(pairs.items(), key=lambda kv: kv[1][0] != main))  # the main row's series first
     return {label: push_gain(units, a, b) for label, (a, b) in pairs.items() if a in configs and b in configs}
 
 
@@ -75,7 +75,7 @@ def _revision() -> str:
         return "unknown"
 
 
-def _pictures(folder: Path, reports: Path, limit: int = 4, config: str = "epg") -> str:
+def _pictures(folder: Path, reports: Path, limit: int, config: str) -> str:
     pics = sorted(folder.glob(f"{config}_[0-9]*.png"))[:limit]
     return "\n".join(f"![{p.stem}]({p.relative_to(reports).as_posix()})" for p in pics) or "(none)"
 
@@ -83,15 +83,17 @@ def _pictures(folder: Path, reports: Path, limit: int = 4, config: str = "epg") 
 def main(argv: list[str] | None = None) -> None:
     args = stage_parser(__doc__, reports="reports").parse_args(argv)
     reports = Path(args.reports)
-    ev = {t: _load(reports / "evaluate" / t / "results.json") for t in ("goal", "clearing", "constrained")}
-    stage_metrics = {s: _load(reports / s / "metrics.json") for s in STAGES}
+    main = main_row()
+    ev = {t: _load(reports / Path(results_dir(main, t)).relative_to("reports") / "results.json")
+          for t in ("goal", "clearing", "constrained")}
+    stage_metrics = {s: _load(reports / metrics_folder(stage_named(s)) / "metrics.json") for s in _main_stages()}
     # the other rows: each is its own stage; one not run (e.g. `python -m pipeline.report` after part of the
     # pipeline) is listed as missing rather than failing the report
     registry = all_rows()
     rows = {m: {t: _load(f) for t in r.tasks
                 if (f := reports / Path(results_dir(r, t)).relative_to("reports") / "results.json").exists()}
-            for m, r in registry.items() if m != "epg"}
-    missing = [f"{m} ({t})" for m, r in registry.items() if m != "epg" for t in r.tasks if t not in rows[m]]
+            for m, r in registry.items() if not r.main}
+    missing = [f"{m} ({t})" for m, r in registry.items() if not r.main for t in r.tasks if t not in rows[m]]
     row_stages = _training_stages()
     row_metrics = {s: _load(f) if (f := reports / s / "metrics.json").exists() else {} for s in row_stages}
     failed = frozenset(failed_rows(registry, row_metrics))
@@ -111,11 +113,12 @@ def main(argv: list[str] | None = None) -> None:
         (figures / "push_gain.png").unlink()
     profile = ev["goal"]["settings"]["profile"]
     walls = {"collect": stage_metrics["collect"].get("wall_s")}
-    walls.update({f"{s} (training)": stage_metrics[s].get("train_wall_s") for s in STAGES[1:]})
+    walls.update({f"{s} (training)": stage_metrics[s].get("train_wall_s") for s in _main_stages()[1:]})
     walls.update({f"evaluate_{t}": ev[t]["wall_s"] for t in ev})
     walls.update({f"{s} (training)": row_metrics[s].get("train_wall_s") for s in row_stages if row_metrics[s]})
     walls.update({f"evaluate {m} {t}": by[t]["wall_s"] for m, by in rows.items() for t in by})
     sm = stage_metrics
+    pictures = {t: reports / Path(results_dir(main, t)).relative_to("reports") / "pictures" for t in ev}
     rounds = {n: max(1, round(es["targets_per_seed"] / n)) for n in counts}
     md = [
         "# EPG: results of this run",
@@ -142,8 +145,8 @@ def main(argv: list[str] | None = None) -> None:
         "- Our main row uses the simulator's exact masks (the paper's EPG used SAM2 masks); the depth-only row is the "
         "imperfect-mask variant. `push.tau` is our choice (the paper gives no value).",
         f"- Training data: {sm['collect'].get('labels', '?')} grasp labels; GraspNet validation AUC "
-        f"{sm['train_grasp'].get('val_auc', float('nan')):.3f} ({_budget(sm['train_grasp'])}); CriticNet "
-        f"validation AUC {sm['train_critic'].get('val_auc', float('nan')):.3f} ({_budget(sm['train_critic'])}); "
+        f"{sm['train_grasp'].get('val_auc', float('nan')):.3f} ({budget(sm['train_grasp'])}); CriticNet "
+        f"validation AUC {sm['train_critic'].get('val_auc', float('nan')):.3f} ({budget(sm['train_critic'])}); "
         f"PushNet {sm['train_push'].get('steps', 0)} bandit steps.",
         "- Wall time per stage (s): " + ", ".join(f"{s} {w:.0f}" for s, w in walls.items() if w is not None)
         + f"; total {sum(w for w in walls.values() if w is not None) / 60:.1f} min (stage work only).",
@@ -161,7 +164,7 @@ def main(argv: list[str] | None = None) -> None:
         "",
         table_one_counts(_merged(ev, rows, "goal"), counts, registry, failed),
         "",
-        _baseline_notes(rows, row_metrics),
+        _training_notes(registry, row_metrics, row_stages),
         "",
         "## Push gain (the paper's Fig. `fig:diff`): GSR with pushes minus without",
         "",
@@ -187,10 +190,8 @@ def main(argv: list[str] | None = None) -> None:
         "are those whose first imagined grasp fails under the row's own grasp module (for the PushNet trained "
         "against Wang's grasp module, Wang's).",
         "",
-        pushnet_check_table({"EPG (C6)": sm["train_push"],
-                             "non-equivariant twin": row_metrics.get("twins/train_push", {}),
-                             "against Wang's grasp module (Wang (grasp) + EPG (push))":
-                                 row_metrics.get("baselines/pushnet_wang_grasp", {})}),
+        pushnet_check_table(_push_checks(registry, {**row_metrics, **{
+            metrics_folder(stage_named(s)): m for s, m in stage_metrics.items()}})),
         "",
         "## Table II: clutter clearing (GSR and DR, %, without / with pushes)",
         "",
@@ -218,14 +219,11 @@ def main(argv: list[str] | None = None) -> None:
         "Left: the scene with the target in red and the numbered pushes; right: after them, with the grasp "
         "(green: it lifted the target, red: it did not).",
         "",
-        "Goal-conditioned, EPG:", "", _pictures(reports / "evaluate" / "goal" / "pictures", reports), "",
-        "Constrained spaces, EPG:", "",
-        _pictures(reports / "evaluate" / "constrained" / "pictures", reports), "",
+        f"Goal-conditioned, {main.label}:", "", _pictures(pictures["goal"], reports, 4, main.name), "",
+        f"Constrained spaces, {main.label}:", "", _pictures(pictures["constrained"], reports, 4, main.name), "",
         "Clutter clearing with pushes, start and end:", "",
-        _pictures(reports / "evaluate" / "clearing" / "pictures", reports, 2), "",
-        "Goal-conditioned, Wang et al. 2022 and Xu et al. 2021:", "",
-        _pictures(reports / "evaluate" / "wang2022" / "goal" / "pictures", reports, 2, "wang2022"), "",
-        _pictures(reports / "evaluate" / "xu2021" / "goal" / "pictures", reports, 2, "xu2021"), "",
+        _pictures(pictures["clearing"], reports, 2, main.name), "",
+        *_other_pictures(registry, reports),
         "The sample-efficiency study (GraspNet, C6 and twin, against its training labels) has its own page, "
         "[`study/README.md`](study/README.md), written by `dvc repro study_report` (a separate stage: this report "
         "does not wait for the study's trainings).", "",
@@ -233,97 +231,52 @@ def main(argv: list[str] | None = None) -> None:
         "![GraspNet](train_grasp/curve.png) ![CriticNet](train_critic/curve.png) ![PushNet](train_push/curve.png)",
         "",
         "The baselines (goal grasp success and push reward; shaded: the push net learns):", "",
-        "![Xu](baselines/xu2021/curve.png) ![Wang](baselines/wang2022/curve.png)", "",
+        " ".join(f"![{r.label}]({metrics_folder(stage_named(r.trained_by[0]))}/curve.png)"
+                 for r in registry.values() if r.gated), "",
     ]
     (reports / "README.md").write_text("\n".join(md) + "\n")
     print(f"[report] wrote {reports / 'README.md'}")
 
 
-def _baseline_notes(rows: dict, row_metrics: dict) -> str:
-    """How the other rows were trained: their budgets and times, from their stages' metrics."""
-    xu, wang = row_metrics.get("baselines/xu2021", {}), row_metrics.get("baselines/wang2022", {})
-    mixed, twin = row_metrics.get("baselines/pushnet_wang_grasp", {}), row_metrics.get("twins/train_push", {})
+def _training_notes(registry: dict, row_metrics: dict, row_stages: dict) -> str:
+    """How the other rows were trained: each row's line (``Row.notes``), from its stages' metrics."""
+    by_stage = {stage: row_metrics.get(folder, {}) for folder, stage in row_stages.items()}
     lines = ["How the other rows were trained (`epg/baselines/`, README \"Differences from the paper\"):", ""]
-    for name, m in (("Xu et al. 2021", xu), ("Wang et al. 2022", wang)):
-        if not m:
-            lines.append(f"- {name}: not trained in this run.")
-            continue
-        lines.append(f"- {name}: {m.get('actions')} simulated actions ({m.get('grasps')} grasps, {m.get('pushes')} "
-                     f"pushes) in {m.get('train_wall_s', 0) / 60:.1f} min; goal grasp success in the last quarter of "
-                     f"its grasps {_rate(m.get('goal_grasp_success_last_quarter'))} (any object lifted: "
-                     f"{_rate(m.get('lift_rate_last_quarter'))})." + _warm_start_note(m) + _gate_note(m))
-    lines.append(f"- Wang (grasp) + EPG (push): our bandit, {mixed.get('steps')} steps against Wang's grasp module in "
-                 f"{mixed.get('train_wall_s', 0) / 60:.1f} min; rule: ours, on Wang's Q with Wang's calibrated "
-                 "threshold.")
-    lines.append("- Wang (push) + EPG (grasp): Wang's push net as trained above (against its own grasp net), our "
-                 "GraspNet and CriticNet, `push.tau`.")
-    tg, tc = row_metrics.get("twins/train_grasp", {}), row_metrics.get("twins/train_critic", {})
-    lines.append(f"- Non-equivariant: the twins on the same data, budget cap and settings as EPG: GraspNet "
-                 f"{_budget(tg)}, validation AUC {_auc(tg)}; CriticNet {_budget(tc)}, validation AUC {_auc(tc)}; "
-                 f"PushNet {twin.get('steps')} bandit steps in "
-                 f"{twin.get('train_wall_s', 0) / 60:.1f} min.")
+    lines += [resolve(r.notes)(r, by_stage) for r in registry.values() if r.notes and not r.main]
     return "\n".join(lines)
 
 
-def _budget(m: dict) -> str:
-    """What a step-1 training used: the epoch kept (early stopping: the best; counted from 1, ``curve.csv`` counts
-    from 0), whether validation levelled off before the cap, and the training's time."""
-    if "epoch_kept" not in m:
-        return "budget not recorded"
-    if m.get("stopped_early"):
-        ended = f"stopped early after {m['epochs_done']} of at most {m['epochs_cap']} epochs"
-    elif m.get("patience"):
-        ended = (f"ran the whole cap of {m['epochs_done']} epochs (validation still improving within the last "
-                 f"{m['patience']})")
-    else:
-        ended = f"ran all {m['epochs_done']} epochs (no early stopping)"
-    return (f"kept epoch {m['epoch_kept']} ({m['steps_kept']} of {m['steps_done']} steps), {ended}, "
-            f"{m.get('train_wall_s', 0) / 60:.1f} min of training")
+def _push_checks(registry: dict, metrics: dict) -> dict:
+    """{label: metrics} of every row's PushNet check (``Row.push_check``), the main row's first."""
+    out = {}
+    for r in sorted(registry.values(), key=lambda r: not r.main):
+        if r.push_check:
+            stage = next(stage_named(s) for s in r.trained_by
+                         if any(f.endswith("/push_gain.json") for f in stage_named(s).reports))
+            out[r.push_check] = metrics.get(metrics_folder(stage), {})
+    return out
 
 
-def _warm_start_note(m: dict) -> str:
-    if not m.get("warm_start_steps"):
-        return " No warm start."
-    before, after = (m.get(k) if m.get(k) is not None else float("nan")
-                     for k in ("warm_start_val_auc_before", "warm_start_val_auc"))
-    return (f" Warm start: {m['warm_start_steps']} supervised steps on the grasp store, held-out ranking AUC "
-            f"{before:.3f} -> {after:.3f}.")
-
-
-def _gate_note(m: dict) -> str:
-    """The learning gate (``epg.baselines.gate``): greedy vs random grasps on held-out training scenes."""
-    if "gate_passed" not in m:
-        return " Learning gate: not run."
-    g, r = m["gate_greedy_ci"], m["gate_random_ci"]
-    verdict = "passed" if m["gate_passed"] else "**FAILED: this row is reported as failed to train**"
-    if not m.get("threshold_calibrated"):
-        threshold = f"grasp threshold {m['threshold']:.3f} (not calibrated: `baselines.grasp_q_threshold`)"
-    elif m.get("threshold_chance_reached"):
-        threshold = (f"calibrated grasp threshold: score >= {m['threshold']:.3f} (fitted chance of success there "
-                     f"{_rate(m.get('threshold_fitted_chance'))}; {m.get('threshold_trials')} of the greedy trials "
-                     f"at or above it)")
-    else:
-        threshold = (f"no score reached the calibration's chance of success: grasp threshold score >= "
-                     f"{m['threshold']:.3f}, where its fitted chance is highest ("
-                     f"{_rate(m.get('threshold_fitted_chance'))}; {m.get('threshold_trials')} of the greedy trials "
-                     f"at or above it)")
-    return (f" Learning gate on {m['gate_targets']} goals of held-out training scenes: greedy grasps "
-            f"{_rate(m['gate_greedy_success'])} [{100 * g[0]:.0f}, {100 * g[1]:.0f}] vs random grasps on the goal's "
-            f"mask {_rate(m['gate_random_success'])} [{100 * r[0]:.0f}, {100 * r[1]:.0f}]: {verdict}; {threshold}.")
+def _other_pictures(registry: dict, reports: Path) -> list[str]:
+    """The goal-task pictures of the rows that show some (``Row.pictures``), in the table's order."""
+    shown = [r for r in registry.values() if r.pictures and not r.main]
+    if not shown:
+        return []
+    labels = [r.label for r in shown]
+    named = labels[0] if len(labels) == 1 else f"{', '.join(labels[:-1])} and {labels[-1]}"
+    out = [f"Goal-conditioned, {named}:", ""]
+    for r in shown:
+        out += [_pictures(reports / Path(results_dir(r, "goal")).relative_to("reports") / "pictures", reports,
+                          r.pictures, r.name), ""]
+    return out
 
 
 def failed_rows(registry: dict, row_metrics: dict) -> set[str]:
-    """Rows whose grasp module is a baseline that failed its learning gate (shown as failed to train)."""
-    failed = {m for m in ("xu2021", "wang2022") if row_metrics.get(f"baselines/{m}", {}).get("gate_passed") is False}
+    """Rows whose grasp module failed its learning gate (``Row.gated``), and the rows grasping with that net
+    (``threshold_net``): shown as failed to train."""
+    failed = {name for name, r in registry.items() if r.gated
+              and row_metrics.get(metrics_folder(stage_named(r.trained_by[0])), {}).get("gate_passed") is False}
     return {name for name, row in registry.items() if name in failed or row.threshold_net in failed}
-
-
-def _auc(m: dict) -> str:
-    return "-" if m.get("val_auc") is None else f"{m['val_auc']:.3f}"
-
-
-def _rate(v) -> str:
-    return "-" if v is None else f"{percent(v, 0)} %"
 
 
 if __name__ == "__main__":

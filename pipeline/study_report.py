@@ -12,12 +12,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from epg.methods.epg import STUDY_LABELS
+from epg.methods import find, metrics_folder, stage_named
+from epg.methods.epg import STUDY_LABELS, STUDY_NETS
 from epg.report.sample_efficiency import NETS, plot_study, study_points, study_table, twin_reach, write_study_csv
 from pipeline.common import stage_parser
 from pipeline.outputs import read_json
 
-FULL = {"c6": "train_grasp", "twin": "twins/train_grasp"}
+
+def full_store_folders() -> dict[str, str]:
+    """{study net: the reports folder of its full-store point}: its row's GraspNet training."""
+    return {tag: metrics_folder(stage_named(find(method).trained_by[0])) for tag, method, _ in STUDY_NETS}
 
 
 def _load(path: Path) -> dict:
@@ -29,7 +33,7 @@ def study_markdown(reports: Path) -> str:
     """Write the study's figure and csv under ``reports/study/figures`` and return its README text."""
     metrics = {f"study/{net}_{n}": _load(reports / "study" / f"{net}_{n}" / "metrics.json")
                for n in STUDY_LABELS for net in NETS}
-    full = {net: _load(reports / folder / "metrics.json") for net, folder in FULL.items()}
+    full = {net: _load(reports / folder / "metrics.json") for net, folder in full_store_folders().items()}
     points = study_points(metrics, STUDY_LABELS, full)
     lines = ["# Sample efficiency: GraspNet against its training labels", ""]
     if not points:

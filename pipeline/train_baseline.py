@@ -14,6 +14,7 @@ from epg.baselines.nets import BaselineNets
 from epg.baselines.network import QNetSettings
 from epg.baselines.settings import METHODS, BaselineSettings
 from epg.baselines.train import BaselineTrainer
+from epg.methods import find
 from epg.report.baseline_curves import plot_baseline_curves
 from epg.sim.config import SimSettings
 from epg.sim.env import PushGraspSim
@@ -22,8 +23,6 @@ from epg.train.push_settings import PushSettings
 from epg.train.seeding import seed_everything
 from pipeline.common import finish, stage_parser, tracked
 from pipeline.params import load_params, section
-
-NAMES = {"xu2021": "Xu et al. 2021", "wang2022": "Wang et al. 2022"}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -61,7 +60,7 @@ def main(argv: list[str] | None = None) -> None:
         nets.save(out, {"threshold": gate["threshold"], "gate": gate, "gate_trials": trials})
         reports.mkdir(parents=True, exist_ok=True)
         _write_curve(history, reports / "curve.csv")
-        plot_baseline_curves(history, reports / "curve.png", NAMES[args.method])
+        plot_baseline_curves(history, reports / "curve.png", find(args.method).label)
         finish(f"train_baseline {args.method}", run, {**warm, **_metrics(history), **gate}, reports, settings,
                artifacts=(out,))
 

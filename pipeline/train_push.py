@@ -8,24 +8,21 @@ import os
 from dataclasses import asdict
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from epg.devices import resolve_device
-from epg.evaluation.push_gain_tasks import PUSHERS, CheckSetup, run_check
-from epg.execution import ExecutorSettings, resolved_workers
+from epg.evaluation.push_gain_tasks import PUSHERS, CheckSetup
 from epg.models.checkpoint import critic_crop_px, load_checkpoint, save_checkpoint
 from epg.policy.grasp_module import EPGGraspModule
 from epg.report.draw import save_png
 from epg.report.episodes import bandit_episode_pair
-from epg.sim.config import SimSettings
 from epg.sim.env import PushGraspSim
 from epg.train.bandit import bandit_env, new_bandit, push_metrics, write_curve
 from epg.train.push_learner import CriticFineTuner
-from epg.train.push_settings import PushSettings
 from epg.train.push_train import train_push
-from pipeline.common import finish, stage_parser, tracked, write_json
-from pipeline.params import load_params, model_settings, section
+from pipeline.bandit import bandit_settings, episodes_folder, mlflow_steps, push_gain_check
+from pipeline.common import finish, stage_parser, tracked
+from pipeline.params import load_params
 
 N_PICTURES = 6
 
@@ -35,9 +32,7 @@ def main(argv: list[str] | None = None) -> None:
                         out="data/models/pushnet.pt", critic_out="data/models/criticnet_finetuned.pt",
                         reports="reports/train_push").parse_args(argv)
     params = load_params(args.params)
-    sim_s = section(params, "sim", SimSettings)
-    ps, ms = section(params, "push", PushSettings), model_settings(params, sim_s.image_size)
-    ex = section(params, "executor", ExecutorSettings)  # read now: a bad value fails before the training, not after
+    sim_s, ps, ms, ex = bandit_settings(params)
     for path in (args.graspnet, args.criticnet):
         if not Path(path).exists():
             raise FileNotFoundError(f"{path}: no step-1 checkpoint; run `dvc repro train_grasp train_critic` first")
@@ -51,8 +46,7 @@ def main(argv: list[str] | None = None) -> None:
             raise ValueError(f"{path} was trained on {st.image_size} px images, sim.image_size is {sim_s.image_size}")
     graspnet, criticnet = graspnet.to(device), criticnet.to(device)
     pushnet, (env_rng, act_rng, learn_rng, critic_rng) = new_bandit(ps, ms, device)
-    reports = Path(args.reports)
-    (reports / "episodes").mkdir(parents=True, exist_ok=True)
+    reports = episodes_folder(args.reports)
     settings = {"push": asdict(ps), "sim": asdict(sim_s), "model": asdict(ms), "critic_crop_px": crop}
     with tracked("train_push", settings, not args.no_mlflow, {"profile": str(params.get("profile", "default"))}) \
             as run, PushGraspSim(sim_s) as sim:
@@ -67,17 +61,12 @@ def main(argv: list[str] | None = None) -> None:
             if len(pictures) < N_PICTURES and ep.history:
                 pictures.append(ep)
 
-        def on_step(row: dict) -> None:
-            if run is not None and row["step"] % 10 == 0:
-                import mlflow
-
-                mlflow.log_metrics({k: v for k, v in row.items() if np.isfinite(v)}, step=row["step"])
-
         if ps.max == 0:  # never push: nothing to learn; the nets are written as they are, for later stages
             print("[train_push] push.max = 0: never push; PushNet stays untrained and CriticNet as step 1 left it")
             history = []
         else:
-            history = train_push(env, learner, critic, ps, sim_s.push_distance_m, act_rng, on_episode, on_step)
+            history = train_push(env, learner, critic, ps, sim_s.push_distance_m, act_rng, on_episode,
+                                 mlflow_steps(run))
         save_checkpoint(args.out, pushnet, ms)
         save_checkpoint(args.critic_out, criticnet, c_settings, crop)
         write_curve(history, reports)
@@ -89,14 +78,7 @@ def main(argv: list[str] | None = None) -> None:
         setup = CheckSetup(sim_s, os.path.abspath(args.graspnet), os.path.abspath(args.critic_out),
                            os.path.abspath(args.out), crop, ps.masks, ps.max, ps.reach_m, tuple(ps.eval_objects),
                            pushers=PUSHERS if ps.max > 0 else ())
-        gain, shots = run_check(setup, ps.eval_targets, ps.workers, ex) \
-            if ps.eval_targets else ({"targets": 0, "episodes": []}, [])
-        gain["executor"], gain["workers"] = ex.kind, resolved_workers(ps.workers, ex)  # how the check ran
-        write_json(reports / "push_gain.json", gain)
-        for name in {n for n, _ in shots}:
-            for i, img in enumerate([im for n, im in shots if n == name], 1):
-                save_png(reports / "episodes" / f"eval_{name}_{i}.png", img)
-        metrics = push_metrics(history, gain)
+        metrics = push_metrics(history, push_gain_check(setup, ps, ex, reports))
         finish("train_push", run, metrics, reports, settings, artifacts=(args.out, args.critic_out))
 
 

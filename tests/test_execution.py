@@ -92,6 +92,9 @@ def test_bad_executor_settings_are_named():
         from_mapping(ExecutorSettings, {"max_retries": -1}, "params.yaml: executor")
     with pytest.raises(ValueError, match="unknown key"):
         from_mapping(ExecutorSettings, {"adress": "auto"}, "params.yaml: executor")
+    with pytest.raises(ValueError, match="executor.address.*Ray Client"):
+        from_mapping(ExecutorSettings, {"address": "ray://head:10001"}, "params.yaml: executor")
+    assert from_mapping(ExecutorSettings, {"address": "auto"}, "params.yaml: executor").address == "auto"
 
 
 def test_a_running_cluster_is_joined_by_its_address_and_left_running(tmp_path):

@@ -38,7 +38,7 @@ def run(window_s: float | None = None, scenes: int = 30, pushes_per_scene: int =
     settings = SimSettings().validate()
     if window_s is None:
         window_s = settings.push_rest_check_s
-    after_reset = dataclasses.replace(settings, push_rest_check_s=window_s).validate()
+    with_window = dataclasses.replace(settings, push_rest_check_s=window_s).validate()
     rng = np.random.default_rng(0)  # the same pushes for every window
     seconds, moved, steps, gave_up = 0.0, [], 0, 0
     with PushGraspSim(settings) as sim:
@@ -46,7 +46,7 @@ def run(window_s: float | None = None, scenes: int = 30, pushes_per_scene: int =
             sim.s = settings
             sim.reset_scene(objects, seed=seed, split="test")
             obs = sim.observe()
-            sim.s = after_reset  # the pushes' rest checks (push reads the window from the settings)
+            sim.s = with_window  # the pushes' rest checks (push reads the window from the settings)
             for k in list(sim.objects)[:pushes_per_scene]:
                 ys, xs = np.nonzero(obs.label == k)
                 th = rng.uniform(0, 2 * np.pi)

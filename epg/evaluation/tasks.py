@@ -46,7 +46,6 @@ TABLE_SCENES_SEED = 424242  # the evaluation tables' scenes (goal, clearing): ne
 # SeedSequence streams), never the push-gain check's (epg.evaluation.push_gain.PUSH_GAIN_SCENES_SEED)
 MIN_MASK_M2 = 1e-4  # masks under 1 cm^2 (objects almost hidden) are not targets: 10 px at 128 px, as in collection
 TASKS = ("goal", "clearing", "constrained")
-BASELINE_LOADER = "epg.baselines.nets:BaselineNets.load"  # by name: EPG's evaluation never imports baseline code
 
 
 @dataclass(frozen=True)
@@ -81,8 +80,9 @@ class Models:
     criticnet: str | None
     pushnet: str | None
     critic_crop_px: int
-    # the row's (other) nets: (role, checkpoint path) or (role, path, "module:loader"); default loader: a baseline's
-    baselines: tuple[tuple[str, ...], ...] = ()
+    # the row's other nets: (role, checkpoint path, "module:loader"), the loader as the registry names it
+    # (``Net.loader``), resolved by name in the workers: EPG's evaluation never imports baseline code
+    baselines: tuple[tuple[str, str, str], ...] = ()
 
     def absolute(self) -> Models:
         """The same paths made absolute: a Ray worker does not run in the stage's directory."""
@@ -90,7 +90,7 @@ class Models:
             return p if p is None or "://" in p else os.path.abspath(p)
 
         return replace(self, graspnet=ab(self.graspnet), criticnet=ab(self.criticnet), pushnet=ab(self.pushnet),
-                       baselines=tuple((n, ab(p), *rest) for n, p, *rest in self.baselines))
+                       baselines=tuple((n, ab(p), loader) for n, p, loader in self.baselines))
 
 
 @dataclass
@@ -280,8 +280,8 @@ def _init_worker(sim_settings, models: Models, eval_settings: EvalSettings) -> N
     for name in ("graspnet", "criticnet", "pushnet"):
         path = getattr(models, name)
         nets[name] = load_for_inference(path) if path else None
-    for role, path, *loader in models.baselines:
-        nets[role] = resolve(loader[0] if loader else BASELINE_LOADER)(path)
+    for role, path, loader in models.baselines:
+        nets[role] = resolve(loader)(path)
     _CTX["ctx"] = Context(PushGraspSim(sim_settings), nets, eval_settings)
 
 

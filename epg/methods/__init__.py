@@ -14,8 +14,8 @@ import importlib
 from epg.methods.spec import Keys, Net, Row, Stage, resolve, results_dir
 
 FAMILIES = ("epg.methods.epg", "epg.methods.baselines")
-__all__ = ["FAMILIES", "Keys", "Net", "Row", "Stage", "all_rows", "all_stages", "family_of", "find", "resolve",
-           "results_dir"]
+__all__ = ["FAMILIES", "Keys", "Net", "Row", "Stage", "all_rows", "all_stages", "family_of", "find", "main_row",
+           "metrics_folder", "resolve", "results_dir", "stage_named"]
 
 
 def family_of(name: str) -> str:
@@ -42,3 +42,28 @@ def all_rows() -> dict[str, Row]:
 def all_stages() -> list[Stage]:
     """Every training stage of every family, in pipeline order."""
     return [s for family in FAMILIES for s in importlib.import_module(family).STAGES]
+
+
+def main_row() -> Row:
+    """The paper's method (the one row with ``main``): EPG."""
+    mains = [r for r in all_rows().values() if r.main]
+    if len(mains) != 1:
+        raise ValueError(f"the registry needs exactly one main row, found {[r.name for r in mains]}")
+    return mains[0]
+
+
+def stage_named(name: str) -> Stage:
+    """The training stage called ``name`` (importing the families only as far as the one that declares it, as
+    ``find`` does: EPG's stages never import the baselines' family)."""
+    for family in FAMILIES:
+        for stage in importlib.import_module(family).STAGES:
+            if stage.name == name:
+                return stage
+    raise ValueError(f"unknown stage {name!r}; known: {[s.name for s in all_stages()]}")
+
+
+def metrics_folder(stage: Stage) -> str:
+    """Where a training stage's metrics are, under reports/ (``reports/<folder>/metrics.json``)."""
+    if not stage.metrics:
+        raise ValueError(f"stage {stage.name!r} writes no metrics")
+    return stage.metrics[0].removeprefix("reports/").removesuffix("/metrics.json")

@@ -3,6 +3,7 @@ paper's two mixed rows, with the stages that train them."""
 
 from __future__ import annotations
 
+from epg.methods import FAMILIES
 from epg.methods.epg import EPG_LOADER
 from epg.methods.spec import Keys, Net, Row, Stage
 
@@ -13,6 +14,7 @@ THRESHOLD = dict(threshold="baselines.grasp_q_threshold",
                  threshold_settings="epg.baselines.settings:BaselineSettings")
 XU, WANG = "data/models/baselines/xu2021.pt", "data/models/baselines/wang2022.pt"
 MIXED_PUSHNET = "data/models/baselines/pushnet_wang_grasp.pt"
+FAMILIES_UP_TO_HERE = FAMILIES[: FAMILIES.index(__name__) + 1]  # what ``find`` imports for a row of this family
 
 
 def _baseline_row(method: str, label: str, order: int, path: str, table_i: dict, table_ii: dict,
@@ -22,7 +24,8 @@ def _baseline_row(method: str, label: str, order: int, path: str, table_i: dict,
     return Row(method, label, label, order, ("goal", "clearing", "constrained"), (Net(method, path, BASELINE_LOADER),),
                "epg.baselines.factory:q_policy", **THRESHOLD, threshold_net=method, no_push_tasks=("goal", "clearing"),
                paper_table_i=table_i, paper_table_ii=table_ii, paper_table_iii=table_iii,
-               trained_by=(f"train_baseline_{method}",), border_occupancy=border_occupancy)
+               trained_by=(f"train_baseline_{method}",), border_occupancy=border_occupancy,
+               notes="epg.report.training_notes:baseline_note", gated=True, pictures=2)
 
 
 ROWS = {
@@ -44,14 +47,17 @@ ROWS = {
         "epg.baselines.factory:wang_grasp_epg_push_policy", **THRESHOLD, threshold_net="wang2022",
         gain_reference="wang2022_no_push",
         paper_table_i={10: (56.1, 54.5), 15: (50.2, 55.1), 20: (55.2, 33.0), 25: (49.5, 34.7)},
-        trained_by=("train_baseline_wang2022", "train_push_wang_grasp")),
+        trained_by=("train_baseline_wang2022", "train_push_wang_grasp"),
+        notes="epg.report.training_notes:mixed_push_note",
+        push_check="against Wang's grasp module (Wang (grasp) + EPG (push))"),
     "epg_grasp_wang_push": Row(
         "epg_grasp_wang_push", "Wang (push) + EPG (grasp)", "Wang (push) + ours (grasp)", 40, ("goal",),
         (Net("wang2022", WANG, BASELINE_LOADER), Net("graspnet", "data/models/graspnet.pt", EPG_LOADER),
          Net("criticnet", "data/models/criticnet_finetuned.pt", EPG_LOADER)),
         "epg.baselines.factory:epg_grasp_wang_push_policy", gain_reference="epg_no_push",
         paper_table_i={10: (90.6, 72.9), 15: (89.0, 77.1), 20: (87.5, 79.4), 25: (82.4, 81.3)},
-        trained_by=("train_baseline_wang2022", "train_grasp", "train_critic", "train_push")),
+        trained_by=("train_baseline_wang2022", "train_grasp", "train_critic", "train_push"),
+        notes="epg.report.training_notes:mixed_grasp_note"),
 }
 
 
@@ -65,6 +71,7 @@ def _baseline(method: str) -> Stage:
                  outs=(f"data/models/baselines/{method}.pt",),
                  reports=(f"{reports}/settings.json", f"{reports}/curve.png"), metrics=(f"{reports}/metrics.json",),
                  plots=(f"{reports}/curve.csv",),
+                 imports=FAMILIES_UP_TO_HERE,  # ``find(method)`` names the row's label on its curve
                  comment=f"{ROWS[method].label}, trained in our simulator (epg/baselines/train.py)")
 
 

@@ -21,14 +21,16 @@ ROWS = {
         ("goal",), _epg_nets("data/models/twins"), "epg.policy.factory:epg_policy", no_push_tasks=("goal",),
         paper_table_i={10: (81.2, 49.8), 15: (82.5, 49.8), 20: (81.0, 56.3), 25: (74.6, 55.9)},
         trained_by=("train_grasp_twin", "train_critic_twin", "train_push_twin"),
-        config_method="epg"),  # EPG's policy on the twins' checkpoints
+        config_method="epg",  # EPG's policy on the twins' checkpoints
+        notes="epg.report.training_notes:twin_note", push_check="non-equivariant twin"),
     "epg": Row(
         "epg", "EPG", "Ours (EPG)", 60, ("goal", "clearing", "constrained"), _epg_nets("data/models"),
         "epg.policy.factory:epg_policy", no_push_tasks=("goal", "clearing", "constrained"), mask_variants=True,
         paper_table_i={10: (97.0, 77.6), 15: (95.1, 69.0), 20: (95.0, 65.2), 25: (92.0, 57.2)},
         paper_table_ii={10: ((83.0, 97.5), (69.2, 93.9)), 15: ((83.3, 97.6), (62.0, 91.1)),
                         20: ((83.6, 97.7), (53.2, 91.1)), 25: ((80.4, 97.8), (35.5, 87.8))},
-        paper_table_iii=(10, 10, 9, 8, 7, 10, 9, 8), trained_by=("train_grasp", "train_critic", "train_push")),
+        paper_table_iii=(10, 10, 9, 8, 7, 10, 9, 8), trained_by=("train_grasp", "train_critic", "train_push"),
+        main=True, push_check="EPG (C6)"),
 }
 
 # train_push reads every push key but tau (only the decision rule reads it) and workers; executor is left out too:
@@ -67,13 +69,18 @@ study is these two sizes and its full store. Two sizes rather than four (1k, 3k,
 run near its hour; add sizes here and run ``epg-pipeline-yaml``."""
 
 
+STUDY_NETS = (("c6", "epg", ()), ("twin", "epg_non_equi", ("--set", "model.equivariant=false")))
+"""The study's GraspNets: (tag, the row whose GraspNet it is, the variant's settings). Its full-store point is that
+row's GraspNet training (the first of its ``trained_by``)."""
+
+
 def study_stages() -> list[Stage]:
     """GraspNet, equivariant and twin, on a fixed random subset of ``n`` training labels for each ``n`` of
     ``STUDY_LABELS``: ``train_grasp`` with ``train_grasp.train_labels=n`` (early stopping as usual; the same
     validation scenes and closed-loop check)."""
     out = []
     for n in STUDY_LABELS:
-        for tag, method, extra in (("c6", "epg", ()), ("twin", "epg_non_equi", ("--set", "model.equivariant=false"))):
+        for tag, method, extra in STUDY_NETS:
             folder, reports = f"data/models/study/{tag}_{n}", f"reports/study/{tag}_{n}"
             wrapper = ("pipeline.variant", "--method", method, "--set", f"train_grasp.train_labels={n}", *extra,
                        "--")

@@ -62,6 +62,14 @@ class Row:
     config_method: str = ""  # the ``Config.method`` of its configurations (default: its name): whose policy runs
     border_occupancy: float | None = None  # constrained task: push while the goal's border occupancy is above it
     # (Xu's and Wang's codes on arranged scenes, ``epg.baselines.occupancy``); None: no such gate
+    main: bool = False  # the paper's method: results in reports/evaluate/<task>, in bold, its push gain first
+    notes: str = ""  # "module:function" (row, metrics: {stage: its metrics.json}) -> its line in the report's
+    # training notes ("": none)
+    gated: bool = False  # its first ``trained_by`` stage runs the learning gate (``epg.baselines.gate``); a row that
+    # fails it, and every row grasping with its net (``threshold_net``), is reported as failed to train
+    push_check: str = ""  # its label in the report's table of PushNets against random pushes ("": not in it); the
+    # check is its ``trained_by`` stage that writes push_gain.json
+    pictures: int = 0  # goal-task episode pictures of it in the report's Episodes (the main row's have their own)
 
     @property
     def method(self) -> str:
@@ -118,5 +126,5 @@ class Stage:
 
 
 def results_dir(row: Row, task: str) -> str:
-    """Where a row's evaluation on a task writes (EPG: ``reports/evaluate/<task>``)."""
-    return f"reports/evaluate/{task}" if row.name == "epg" else f"reports/evaluate/{row.name}/{task}"
+    """Where a row's evaluation on a task writes (the main row, EPG: ``reports/evaluate/<task>``)."""
+    return f"reports/evaluate/{task}" if row.main else f"reports/evaluate/{row.name}/{task}"

@@ -17,10 +17,8 @@ import cv2
 import numpy as np
 import torch
 
-from epg.action_space import ActionSpace
+from epg.action_space import TABLE_HEIGHT_M, ActionSpace
 from epg.devices import device_of
-
-FREE_HEIGHT_M = 0.004  # height-map values below this count as table (as in the simulator's grasp checks)
 
 
 @dataclass
@@ -39,7 +37,7 @@ def push_candidates(height: np.ndarray, target_mask: np.ndarray, space: ActionSp
 
     ``exclude``: push-map indices (channel, row, col) that are never candidates, e.g. pushes that were just tried on
     this very scene and moved nothing (``epg.policy.episodes.futile_after``)."""
-    occupied = (height > FREE_HEIGHT_M).astype(np.uint8)
+    occupied = (height > TABLE_HEIGHT_M).astype(np.uint8)
     px = space.pixel_size_m
     r_clear = max(1, int(np.ceil(clearance_m / px)))
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r_clear + 1, 2 * r_clear + 1))

@@ -24,7 +24,7 @@ def row_of(config: str, rows: dict):
 
 
 def row_name(config: str, rows: dict, failed: frozenset = frozenset()) -> str:
-    """A configuration's name in the tables: ours, in bold for EPG's main row; marked where its row failed to
+    """A configuration's name in the tables: ours, in bold for the main row (EPG's); marked where its row failed to
     train (``failed``: row names whose baseline grasp net did not pass its learning gate)."""
     row = row_of(config, rows)
     if row is None:
@@ -32,7 +32,7 @@ def row_name(config: str, rows: dict, failed: frozenset = frozenset()) -> str:
     if row.name in failed:
         return f"ours: {row.config_label(config)} (**failed to train**: learning gate)"
     if config == row.name and row.mask_variants:  # the main row of a method evaluated with several mask sources
-        return f"**ours: {row.label} (exact masks)**" if config == "epg" else f"ours: {row.label} (exact masks)"
+        return f"**ours: {row.label} (exact masks)**" if row.main else f"ours: {row.label} (exact masks)"
     return f"ours: {row.config_label(config)}"
 
 

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
+from epg.action_space import TABLE_HEIGHT_M
 from epg.sim.camera import Observation
 from epg.sim.footprint import labels_under, sample_max
 
-EMPTY_HEIGHT_M = 0.004  # height-map values below this count as table
 CLEARANCE_M = 0.002  # how far above the tallest point under a finger its tip must stay on the way down
 CLOSE_MAX_STEPS = 40
 LIFT_STEPS = 30  # 0.10 m in 0.125 s
@@ -46,7 +46,7 @@ class SimActions:
         top = sample_max(hm, self.space, fp.gap, x, y, theta)
         if np.isinf(top):
             return "outside", 0.0
-        if top < EMPTY_HEIGHT_M:
+        if top < TABLE_HEIGHT_M:
             return "empty", 0.0
         tip_z = max(top - self.s.grasp_depth_m, self.s.min_tip_height_m)
         finger_top = sample_max(hm, self.space, fp.fingers, x, y, theta, outside=0.0)

@@ -40,14 +40,19 @@ class SimSettings:
     rolling_friction: float = 0.0005
     """Without rolling friction, cylinders and blobs roll out of the workspace."""
     rest_check_s: float = 1.0
-    """A scene is called settled only if no object then moves more than ``rest_tol_m`` over this long."""
+    """The rest check's window after a reset, a layout or an executed grasp: a scene is called settled only if no
+    object moves more than ``rest_tol_m`` over this long and none still drifts at its end (over the window's last
+    0.25 s, at most 0.4 mm/s: ``epg.sim.env.REST_END_*``)."""
     push_rest_check_s: float = 0.25
     """The rest check's window after a push (resets, layouts and executed grasps use ``rest_check_s``). Measured
     with ``python -m epg.bench.rest_check`` (61 pushes on 15-object test scenes): 0.25 s gives 1.5x the pushes per
-    second of 1 s, and the pushed scenes stay within the tests' 2 mm when woken (worst 1.6 mm; 2.0 mm at 1 s)."""
+    second of 1 s, and the pushed scenes stay within the tests' 2 mm when woken (worst 1.6 mm; 2.0 mm at 1 s). At 0.25 s
+    or less the end test spans the whole window, so it is the stricter test here: at most 0.1 mm over the window
+    (0.4 mm/s), and ``rest_tol_m`` never decides."""
     rest_tol_m: float = 0.0005
     """A quarter of the 2 mm the tests allow over a further second with every object awake: a slow creep or the
-    start of a topple moves a few tenths of a millimetre in the first second (measured)."""
+    start of a topple moves a few tenths of a millimetre in the first second (measured). It bounds the whole window;
+    the drift at the window's end is judged separately (see ``rest_check_s``)."""
     gripper: GripperGeometry = field(default_factory=GripperGeometry)
 
     def validate(self) -> SimSettings:

@@ -106,8 +106,9 @@ class PushGraspSim(SimActions):
         objects, see ``objects_of``), dropped and settled; same seed, same scene.
 
         A pile that is still creeping after the rest checks of ``settle`` is dropped again from a seed derived
-        from ``seed`` (deterministic; about 1 scene in 30 at 5-25 objects), so that every scene handed out is
-        at rest; ``self.redraws`` counts how often that happened for this scene.
+        from ``seed`` (deterministic; up to ``MAX_REDRAWS`` times: about 1 drop in 4 of a dense 25-object pile
+        is dropped again, measured), so that every scene handed out is at rest; ``self.redraws`` counts how
+        often that happened for this scene.
         """
         if not 1 <= n_objects <= 40:
             raise ValueError(f"n_objects must be in [1, 40], got {n_objects}")
@@ -177,7 +178,11 @@ class PushGraspSim(SimActions):
         """
         steps = 0
         self.last_settle_ok = False
-        check_steps = max(1, int(round((window_s or self.s.rest_check_s) / self.s.timestep_s)))
+        if window_s is None:
+            window_s = self.s.rest_check_s
+        if window_s <= 0:
+            raise ValueError(f"settle: the rest check's window_s must be positive (got {window_s})")
+        check_steps = max(1, int(round(window_s / self.s.timestep_s)))
         for _ in range(rest_tries or REST_TRIES):
             phase = 0
             while phase < max_steps:
@@ -189,16 +194,16 @@ class PushGraspSim(SimActions):
             if wake_all:
                 self.wake_objects()
             before = self._positions()
-            trail = [before]  # positions after each chunk of the window
+            trail = [(0, before)]  # (steps into the window, positions) after each chunk of it
             moved = 0.0
             for done in range(0, check_steps, chunk):
                 self.step(min(chunk, check_steps - done))
-                trail.append(self._positions())
-                moved = max(moved, _max_displacement(trail[-1], before))
+                trail.append((done + min(chunk, check_steps - done), self._positions()))
+                moved = max(moved, _max_displacement(trail[-1][1], before))
                 if moved > self.s.rest_tol_m:
                     break
-            steps += done + min(chunk, check_steps - done)
-            if moved <= self.s.rest_tol_m and self._still_at_end(trail, chunk):
+            steps += trail[-1][0]
+            if moved <= self.s.rest_tol_m and self._still_at_end(trail):
                 self.last_settle_ok = True
                 break
         self.sleep_objects()
@@ -212,14 +217,22 @@ class PushGraspSim(SimActions):
         return np.array([p.getBasePositionAndOrientation(o.body, physicsClientId=self.client)[0]
                          for o in self.objects.values()]).reshape(-1, 3)
 
-    def _still_at_end(self, trail: list[np.ndarray], chunk: int) -> bool:
+    def _still_at_end(self, trail: list[tuple[int, np.ndarray]]) -> bool:
         """Whether the window ended at rest: no object drifting (its displacement over the window's last
         ``REST_END_S``, not its instantaneous speed, which jitters at rest) faster than ``REST_END_LIN_M_S``, and no
         object turning faster than ``REST_END_ANG_RAD_S``. A slow start of a topple or a roll can stay under the
         window's tolerance; it is still moving at the end of it (measured: every scene that moved more than 1 mm
-        when woken after passing the window alone drifted at 0.5-1.4 mm/s at its end)."""
-        back = min(len(trail) - 1, max(1, int(round(REST_END_S / (chunk * self.s.timestep_s)))))
-        drift_m_s = _max_displacement(trail[-1], trail[-1 - back]) / (back * chunk * self.s.timestep_s)
+        when woken after passing the window alone drifted at 0.5-1.4 mm/s at its end).
+
+        ``trail``: (steps into the window, positions) from its start to its end. The drift is measured from the
+        last entry at least ``REST_END_S`` before the end (the window's start if it is shorter), over the steps
+        actually taken between the two, so a last chunk shorter than the others is timed as it is."""
+        end_steps, end_pos = trail[-1]
+        since = end_steps - int(round(REST_END_S / self.s.timestep_s))
+        start_steps, start_pos = next((e for e in reversed(trail[:-1]) if e[0] <= since), trail[0])
+        if end_steps == start_steps:
+            return False  # a window without a step in it shows nothing about rest
+        drift_m_s = _max_displacement(end_pos, start_pos) / ((end_steps - start_steps) * self.s.timestep_s)
         return drift_m_s <= REST_END_LIN_M_S and self._speeds_below(np.inf, REST_END_ANG_RAD_S)
 
     def wake_objects(self) -> None:

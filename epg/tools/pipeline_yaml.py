@@ -19,8 +19,8 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from epg.methods import FAMILIES, Keys, Row, Stage, all_rows, all_stages, family_of, results_dir
-from epg.methods.epg import study_stages
+from epg.methods import FAMILIES, Keys, Row, Stage, all_rows, all_stages, family_of, find, results_dir
+from epg.methods.epg import STUDY_NETS, study_stages
 from epg.tools.closure import ROOT, import_closure
 
 HEADER = """\
@@ -58,14 +58,22 @@ plots:
   - Baselines' training (goal grasp success, reward):
       x: step
       y:
-        reports/baselines/xu2021/curve.csv: [success, reward]
-        reports/baselines/wang2022/curve.csv: [success, reward]
+{baseline_curves}
   - Push gain (GSR with pushes minus without, as a fraction):
       template: bar_horizontal
       x: gain
       y:
         reports/figures/push_gain.csv: row
 """
+
+
+def plots_yaml() -> str:
+    """dvc.yaml's top-level plots; the baselines' training curves are those of the gated rows' training stages
+    (``Row.gated``: the rows trained by their own online method)."""
+    stages = {s.name: s for s in all_stages()}
+    curves = [f"        {p}: [success, reward]" for r in all_rows().values() if r.gated
+              for p in stages[r.trained_by[0]].plots]
+    return PLOTS.replace("{baseline_curves}", "\n".join(curves))
 
 
 def _module(ref: str) -> str:
@@ -86,9 +94,9 @@ def expand_params(params) -> list[str]:
 
 
 def evaluation_stage(row: Row, task: str) -> Stage:
-    """The stage that evaluates ``row`` on ``task`` (EPG's keeps the names ``evaluate_<task>``)."""
+    """The stage that evaluates ``row`` on ``task`` (the main row's, EPG's, keeps the names ``evaluate_<task>``)."""
     out = results_dir(row, task)
-    name = f"evaluate_{task}" if row.name == "epg" else f"evaluate_{task}_{row.name}"
+    name = f"evaluate_{task}" if row.main else f"evaluate_{task}_{row.name}"
     args = ["--task", task, "--method", row.name]
     for net in row.nets:
         args += ["--net", f"{net.role}={net.path}"]
@@ -111,16 +119,19 @@ def report_stage(rows: dict[str, Row], training: list[Stage]) -> Stage:
     metrics = [m for s in training for m in s.metrics]
     return Stage("report", "pipeline.report", ("--reports", "reports"), (),
                  data=tuple(results + metrics), reports=("reports/README.md", "reports/figures"),
-                 imports=FAMILIES, comment="reports/README.md: Tables I-III, the push-gain chart, pictures, times")
+                 imports=(*FAMILIES, *dict.fromkeys(_module(r.notes) for r in rows.values() if r.notes)),
+                 comment="reports/README.md: Tables I-III, the push-gain chart, pictures, times")
 
 
 def study_report_stage(study: list[Stage], training: list[Stage]) -> Stage:
     """The sample-efficiency study's page, apart from ``report``: Tables I-III do not wait for the study's
     trainings (`dvc repro report`), and the study can be added later (`dvc repro study_report`)."""
-    full = [m for s in training if s.name in ("train_grasp", "train_grasp_twin") for m in s.metrics]
+    grasp_stages = {find(method).trained_by[0] for _, method, _ in STUDY_NETS}  # the full-store points
+    full = [m for s in training if s.name in grasp_stages for m in s.metrics]
     return Stage("study_report", "pipeline.study_report", ("--reports", "reports"), (),
                  data=tuple(full + [m for s in study for m in s.metrics]),
                  reports=("reports/study/README.md", "reports/study/figures"),
+                 imports=tuple(dict.fromkeys(family_of(method) for _, method, _ in STUDY_NETS)),
                  comment="reports/study/README.md: the sample-efficiency study")
 
 
@@ -130,7 +141,7 @@ def stages() -> list[Stage]:
     for s in all_stages():
         (studied if s.name in study else training).append(s)
     rows = all_rows()
-    ordered = sorted(rows.values(), key=lambda r: r.name != "epg")  # EPG's evaluations first
+    ordered = sorted(rows.values(), key=lambda r: not r.main)  # the main row's (EPG's) evaluations first
     evals = [evaluation_stage(r, t) for r in ordered for t in ("goal", "clearing", "constrained") if t in r.tasks]
     return training + evals + [report_stage(rows, training)] + studied + [study_report_stage(studied, training)]
 
@@ -165,7 +176,7 @@ def dvc_yaml() -> str:
     lines = [HEADER.rstrip("\n"), "stages:"]
     for s in stages():
         lines += _stage_yaml(s) + [""]
-    return "\n".join(lines) + "\n" + PLOTS
+    return "\n".join(lines) + "\n" + plots_yaml()
 
 
 def targets() -> dict[Path, str]:

@@ -1,6 +1,7 @@
 """Record in dvc.lock a change that leaves every output as it was, when the outputs are not in this workspace.
 
     epg-relock                 # rewrite dvc.lock: each stage's cmd, code deps and params as now, outputs as recorded
+    epg-relock --check         # exit 1 if dvc.lock is not current for the code and params (CI runs this)
 
 `dvc commit` does this when the outputs are present; a fresh clone has only the small (uncached) reports, not the
 data under data/. This tool keeps each stage's recorded outputs and recomputes what DVC compares before it would
@@ -82,12 +83,50 @@ def relock(lock_path: Path = ROOT / "dvc.lock", dvc_yaml: Path = ROOT / "dvc.yam
     return {"schema": "2.0", "stages": new}
 
 
+def stale_stages(lock_path: Path = ROOT / "dvc.lock", dvc_yaml: Path = ROOT / "dvc.yaml",
+                 params_path: Path = ROOT / "params.yaml") -> dict[str, list[str]]:
+    """{stage: what differs} for every stage whose command, code and data deps or params are not what ``dvc.lock``
+    records: the stages `dvc repro` would rerun, found without the outputs (a fresh clone has none). Empty: the
+    lock is current. A stage missing from the lock, or whose outputs changed, is reported too."""
+    from dvc.utils.serialize import load_yaml
+
+    old = load_yaml(str(lock_path))["stages"]
+    try:
+        new = relock(lock_path, dvc_yaml, params_path)["stages"]
+    except SystemExit as e:  # a stage that never ran, or whose outputs changed
+        return {"(lock)": [str(e)]}
+    stale: dict[str, list[str]] = {}
+    for name, entry in new.items():
+        was = old[_old_name(name, old)]
+        why = []
+        if entry["cmd"] != was.get("cmd"):
+            why.append("cmd")
+        deps, deps_was = ({d["path"]: d.get("md5") for d in e.get("deps", [])} for e in (entry, was))
+        why += [f"dep {d}" for d in sorted(set(deps) | set(deps_was)) if deps.get(d) != deps_was.get(d)]
+        params, params_was = (e.get("params", {}).get("params.yaml", {}) for e in (entry, was))
+        why += [f"param {k}" for k in sorted(set(params) | set(params_was)) if params.get(k) != params_was.get(k)]
+        if why:
+            stale[name] = why
+    return stale
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--lock", default=str(ROOT / "dvc.lock"))
+    ap.add_argument("--check", action="store_true",
+                    help="write nothing; exit 1 if a stage's command, deps or params differ from dvc.lock")
     args = ap.parse_args(argv)
     from dvc.utils.serialize import dump_yaml
 
+    if args.check:
+        stale = stale_stages(Path(args.lock))
+        for name, why in stale.items():
+            print(f"[relock] {name}: {', '.join(why[:6])}{' ...' if len(why) > 6 else ''}")
+        if stale:
+            raise SystemExit(f"[relock] {len(stale)} stage(s) differ from {args.lock}: rerun them (`dvc repro`), or, "
+                             "for a change shown not to change outputs, `epg-relock` (README, \"Changing the code\")")
+        print(f"[relock] {args.lock} is current")
+        return
     lock = relock(Path(args.lock))
     dump_yaml(args.lock, lock)
     print(f"[relock] {args.lock}: {len(lock['stages'])} stages, outputs as recorded")

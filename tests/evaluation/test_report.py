@@ -1,10 +1,12 @@
 """The generated report's tables: the paper's numbers beside ours, intervals, counts."""
 
 import json
+from dataclasses import replace
 
 import pytest
 
 from epg.evaluation.results import summarize
+from epg.methods import all_rows
 from epg.report.evaluation import push_gain_chart, table_one, table_three, table_two
 
 
@@ -71,8 +73,8 @@ def test_every_row_of_the_papers_tables_gets_our_numbers_in_the_papers_order():
 
 
 def test_a_row_that_failed_its_learning_gate_is_shown_as_failed_with_its_numbers():
-    from epg.methods import all_rows
-    from pipeline.report import _gate_note, failed_rows
+    from epg.report.training_notes import gate_note as _gate_note
+    from pipeline.report import failed_rows
 
     registry = all_rows()
     gate = {"gate_targets": 100, "gate_greedy_success": 0.3, "gate_greedy_ci": [0.22, 0.4],
@@ -98,7 +100,7 @@ def test_a_row_that_failed_its_learning_gate_is_shown_as_failed_with_its_numbers
 
 
 def test_the_report_says_how_each_step1_net_ended_its_training():
-    from pipeline.report import _budget
+    from epg.report.training_notes import budget as _budget
 
     base = {"epoch_kept": 5, "steps_kept": 600, "steps_done": 960, "epochs_done": 8, "epochs_cap": 20,
             "train_wall_s": 180.0}
@@ -173,3 +175,36 @@ def test_the_report_tables_each_pushnets_check_against_random_pushes():
     assert "| twin | 900 | 40 | 21 (52.5 % " in lines[3] and "| 0.049 | behind |" in lines[3]
     assert lines[4] == "| other | 900 | - | - | - | - | - | - | not run |"
     assert lines[5] == "| never | 0 | - | - | - | - | - | - | not run |"  # push.max=0: no pusher was checked
+
+
+def test_a_new_row_reaches_every_part_of_the_report_from_its_registry_entry(monkeypatch, tmp_path):
+    """A row of the user's, one ``Row`` and its training ``Stage``: the report's training notes, learning gate,
+    PushNet check table and pictures pick it up with no edit of the report's code."""
+    from epg.methods import baselines as family
+    from epg.methods import find
+    from epg.methods.spec import Stage
+    from pipeline import report
+
+    stage = Stage("train_my_method", "pipeline.train_baseline", (), ("baselines",),
+                  reports=("reports/mine/push_gain.json",), metrics=("reports/mine/metrics.json",))
+    mine = replace(find("xu2021"), name="my_method", label="My method", order=15, trained_by=(stage.name,),
+                   push_check="my PushNet", pictures=1)
+    monkeypatch.setitem(family.ROWS, "my_method", mine)
+    monkeypatch.setattr(family, "STAGES", [*family.STAGES, stage])
+    registry = all_rows()
+    assert report._training_stages()["mine"] == "train_my_method"
+    metrics = {"mine": {"actions": 12, "grasps": 7, "pushes": 5, "train_wall_s": 60.0, "gate_passed": False,
+                        "gate_targets": 10, "gate_greedy_success": 0.2, "gate_greedy_ci": [0.05, 0.5],
+                        "gate_random_success": 0.2, "gate_random_ci": [0.05, 0.5], "threshold": 0.5,
+                        "eval_targets": 4}}
+    notes = report._training_notes(registry, metrics, report._training_stages())
+    assert "- My method: 12 simulated actions (7 grasps, 5 pushes) in 1.0 min" in notes
+    assert notes.index("Xu et al. 2021") < notes.index("My method") < notes.index("Wang et al. 2022")
+    assert "my_method" in report.failed_rows(registry, metrics)
+    assert report._push_checks(registry, metrics)["my PushNet"]["eval_targets"] == 4
+    pics = tmp_path / "evaluate" / "my_method" / "goal" / "pictures"
+    pics.mkdir(parents=True)
+    (pics / "my_method_1.png").write_bytes(b"")
+    shown = report._other_pictures(registry, tmp_path)
+    assert shown[0] == "Goal-conditioned, Xu et al. 2021, My method and Wang et al. 2022:"
+    assert "![my_method_1](evaluate/my_method/goal/pictures/my_method_1.png)" in shown

@@ -103,6 +103,17 @@ def test_the_stillness_thresholds_and_scene_seeds_have_one_definition_each():
     assert (tasks.TABLE_SCENES_SEED, push_gain.PUSH_GAIN_SCENES_SEED) == (424242, 515151)
     assert push_gain_tasks.CheckSetup.__dataclass_fields__["seed"].default == push_gain.PUSH_GAIN_SCENES_SEED
     assert not hasattr(tasks, "EVAL_SEED") and not hasattr(push_gain, "EVAL_SEED")
+    # what counts as table in a height map: one threshold for the simulator's grasp checks and the push candidates
+    import epg.action_space as action_space
+    import epg.policy.pushing as pushing
+    import epg.sim.actions as actions
+
+    assert action_space.TABLE_HEIGHT_M == 0.004
+    assert pushing.TABLE_HEIGHT_M is actions.TABLE_HEIGHT_M is action_space.TABLE_HEIGHT_M
+    for module in (pushing, actions):
+        assert not hasattr(module, "FREE_HEIGHT_M") and not hasattr(module, "EMPTY_HEIGHT_M")
+    # a baseline's checkpoint loader is named in the registry only
+    assert not hasattr(tasks, "BASELINE_LOADER")
 
 
 def _scene_targets_with_every_reset(env, pushnet, pushers, scene, n_objects, seed):

@@ -7,6 +7,7 @@ from epg.evaluation.results import newcombe, push_gain, summarize
 from epg.evaluation.settings import EvalSettings
 from epg.evaluation.tasks import Config, Models, run_units, task_units
 from epg.execution import ExecutorSettings
+from epg.methods import find
 from epg.policy.decision import PushGraspPolicy
 from epg.policy.grasping import GraspChoice
 from epg.sim.config import SimSettings
@@ -219,7 +220,8 @@ def test_every_other_row_runs_through_the_same_loop_and_does_not_depend_on_the_w
     small = QNetSettings(stem_width=4, growth=4, layers_per_block=(1,), head_width=4)
     xu = BaselineNets("xu2021", True, small).save(tmp_path / "xu.pt")
     wang = BaselineNets("wang2022", False, small).save(tmp_path / "wang.pt")
-    baselines = (("xu2021", str(xu)), ("wang2022", str(wang)))
+    loader = find("xu2021").nets[0].loader  # the registry's loader of a baseline's checkpoint
+    baselines = (("xu2021", str(xu), loader), ("wang2022", str(wang), loader))
     # the pushnet stands for the one our bandit trains against Wang's grasp (the "wang_grasp_epg_push" row)
     models = Models(tiny_checkpoints["graspnet"], tiny_checkpoints["criticnet"], tiny_checkpoints["pushnet"], 16,
                     baselines)

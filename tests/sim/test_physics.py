@@ -171,19 +171,38 @@ def test_rest_check_rejects_a_window_that_ends_drifting(sim):
     """Under the window's tolerance over its length, but drifting at 1 mm/s at its end: not at rest."""
     sim.load_layout([Placement(CUBE, 0.0, 0.0, 0.0)])
     dt, chunk = sim.s.timestep_s, 12
-    times = np.arange(21) * chunk * dt  # a 1 s window in 12-step chunks
-    still = [np.array([[0.0, 0.0, 0.0]]) for _ in times]
-    ramp = [np.array([[max(0.0, t - 0.75) * 0.001, 0.0, 0.0]]) for t in times]  # 0.25 mm in the last 0.25 s
-    assert sim._still_at_end(still, chunk)
-    assert not sim._still_at_end(ramp, chunk)
+    steps = np.arange(21) * chunk  # a 1 s window in 12-step chunks
+    still = [(int(n), np.array([[0.0, 0.0, 0.0]])) for n in steps]
+    ramp = [(int(n), np.array([[max(0.0, n * dt - 0.75) * 0.001, 0.0, 0.0]])) for n in steps]  # 0.25 mm, last 0.25 s
+    assert sim._still_at_end(still)
+    assert not sim._still_at_end(ramp)
 
 
 def test_rest_check_accepts_jitter_that_goes_nowhere(sim):
     """A resting pile jitters: +-0.1 mm from chunk to chunk (about 2 mm/s of instantaneous speed, what the old end
     test judged) but no drift; at rest."""
     sim.load_layout([Placement(CUBE, 0.0, 0.0, 0.0)])
-    jitter = [np.array([[1e-4 * (k % 2), 0.0, 0.0]]) for k in range(21)]
-    assert sim._still_at_end(jitter, 12)
+    jitter = [(12 * k, np.array([[1e-4 * (k % 2), 0.0, 0.0]])) for k in range(21)]
+    assert sim._still_at_end(jitter)
+
+
+def test_rest_check_times_a_short_last_chunk_as_it_is(sim):
+    """A window of 241 steps ends with a 1-step chunk: a steady drift of 0.45 mm/s (over the 0.4 mm/s allowed) is
+    caught. Timing the last 5 entries as 5 whole chunks (60 steps for the 49 taken) read it as 0.37 mm/s."""
+    sim.load_layout([Placement(CUBE, 0.0, 0.0, 0.0)])
+    dt = sim.s.timestep_s
+    steps = [*range(0, 241, 12), 241]
+    drift = [(n, np.array([[0.00045 * n * dt, 0.0, 0.0]])) for n in steps]
+    assert not sim._still_at_end(drift)
+    slow = [(n, np.array([[0.00035 * n * dt, 0.0, 0.0]])) for n in steps]
+    assert sim._still_at_end(slow)
+
+
+def test_settle_refuses_a_window_that_is_not_positive(sim):
+    """``window_s=0`` is an error, not the default window."""
+    sim.load_layout([Placement(CUBE, 0.0, 0.0, 0.0)])
+    with pytest.raises(ValueError, match="window_s must be positive"):
+        sim.settle(window_s=0.0)
 
 
 def test_a_push_ends_with_the_push_window_not_the_reset_window(sim):

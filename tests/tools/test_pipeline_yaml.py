@@ -70,7 +70,8 @@ def test_every_module_a_row_loads_at_run_time_is_a_dep_of_its_stage(python):
 
 def test_a_new_row_is_one_registry_entry(monkeypatch):
     mine = replace(find("epg"), name="my_method", label="My method", order=99, tasks=("goal",),
-                   paper_table_i={}, paper_table_ii={}, paper_table_iii=(), mask_variants=False)
+                   paper_table_i={}, paper_table_ii={}, paper_table_iii=(), mask_variants=False, main=False,
+                   push_check="")
     monkeypatch.setitem(epg_family.ROWS, "my_method", mine)
     stages = _stages(pipeline_yaml.dvc_yaml())
     st = stages["evaluate_goal_my_method"]

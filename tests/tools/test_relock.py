@@ -27,3 +27,30 @@ def test_stages_that_share_a_params_section_get_it_written_out_each(tmp_path):
     for name, out in (("a", "out"), ("b", "out2")):
         assert written[name]["params"]["params.yaml"]["sim"] == {"image_size": 128, "rest_tol_m": 0.0005}
         assert written[name]["outs"][0]["path"] == out
+
+
+def test_the_lock_check_names_each_stage_whose_code_params_or_command_changed(tmp_path):
+    """``epg-relock --check`` (CI): a lock written for the current files is current; then a changed code dep, a
+    changed param and a changed command each make their stage stale, and nothing else."""
+    from dvc.utils.serialize import dump_yaml
+
+    from epg.tools.relock import stale_stages
+
+    (tmp_path / "params.yaml").write_text("sim:\n  image_size: 128\npush:\n  steps: 900\n")
+    stages = {"a": {"cmd": "python -m x", "deps": ["epg/settings.py"], "params": ["sim.image_size"], "outs": ["o"]},
+              "b": {"cmd": "python -m y", "deps": ["epg/devices.py"], "params": ["push.steps"], "outs": ["o2"]}}
+    (tmp_path / "dvc.yaml").write_text(yaml.safe_dump({"stages": stages}))
+    outs = {"a": [{"path": "o", "md5": "0" * 32, "size": 1}], "b": [{"path": "o2", "md5": "1" * 32, "size": 1}]}
+    (tmp_path / "dvc.lock").write_text(yaml.safe_dump({"schema": "2.0", "stages": {
+        n: {"cmd": s["cmd"], "outs": outs[n]} for n, s in stages.items()}}))
+    paths = (tmp_path / "dvc.lock", tmp_path / "dvc.yaml", tmp_path / "params.yaml")
+    dump_yaml(paths[0], relock(*paths))
+    assert stale_stages(*paths) == {}
+    lock = yaml.safe_load(paths[0].read_text())
+    lock["stages"]["a"]["deps"][0]["md5"] = "f" * 32  # epg/settings.py edited since the lock
+    paths[0].write_text(yaml.safe_dump(lock))
+    assert stale_stages(*paths) == {"a": ["dep epg/settings.py"]}
+    (tmp_path / "params.yaml").write_text("sim:\n  image_size: 128\npush:\n  steps: 600\n")
+    stages["b"]["cmd"] = "python -m y --fast"
+    (tmp_path / "dvc.yaml").write_text(yaml.safe_dump({"stages": stages}))
+    assert stale_stages(*paths) == {"a": ["dep epg/settings.py"], "b": ["cmd", "param push.steps"]}
