@@ -506,7 +506,7 @@ stages:
           cache: false
 
   train_baseline_xu2021:  # Xu et al. 2021, trained in our simulator (epg/baselines/train.py)
-    cmd: python -m pipeline.train_baseline --method xu2021 --store data/grasps.zarr --out data/models/baselines/xu2021.pt --reports reports/baselines/xu2021
+    cmd: python -m pipeline.train_baseline --method xu2021 --label 'Xu et al. 2021' --store data/grasps.zarr --out data/models/baselines/xu2021.pt --reports reports/baselines/xu2021
     deps:
       - data/grasps.zarr
       - epg/action_space.py
@@ -522,10 +522,6 @@ stages:
       - epg/devices.py
       - epg/evaluation/stats.py
       - epg/gripper_geometry.py
-      - epg/methods/__init__.py
-      - epg/methods/baselines.py
-      - epg/methods/epg.py
-      - epg/methods/spec.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
       - epg/models/checkpoint.py
@@ -607,7 +603,7 @@ stages:
           cache: false
 
   train_baseline_wang2022:  # Wang et al. 2022, trained in our simulator (epg/baselines/train.py)
-    cmd: python -m pipeline.train_baseline --method wang2022 --store data/grasps.zarr --out data/models/baselines/wang2022.pt --reports reports/baselines/wang2022
+    cmd: python -m pipeline.train_baseline --method wang2022 --label 'Wang et al. 2022' --store data/grasps.zarr --out data/models/baselines/wang2022.pt --reports reports/baselines/wang2022
     deps:
       - data/grasps.zarr
       - epg/action_space.py
@@ -623,10 +619,6 @@ stages:
       - epg/devices.py
       - epg/evaluation/stats.py
       - epg/gripper_geometry.py
-      - epg/methods/__init__.py
-      - epg/methods/baselines.py
-      - epg/methods/epg.py
-      - epg/methods/spec.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
       - epg/models/checkpoint.py

@@ -48,7 +48,7 @@ class ExecutorSettings:  # where collect and evaluation run tasks (epg/execution
             raise ValueError(f"executor.kind must be one of {KINDS} (got {self.kind!r})")
         if self.max_retries < 0:
             raise ValueError(f"executor.max_retries must be >= 0 (got {self.max_retries})")
-        if self.address is not None and (self.address.startswith("ray://") or not self.address.strip()):
+        if self.address and self.address.startswith("ray://"):
             raise ValueError(f"executor.address must be \"auto\" or the head's host:port, not {self.address!r} "
                              "(Ray Client addresses, ray://..., are not supported: run the stage on a node of the "
                              "cluster)")
@@ -58,7 +58,11 @@ class ExecutorSettings:  # where collect and evaluation run tasks (epg/execution
         return self
 
     def ray_address(self) -> str | None:
-        return self.address or os.environ.get("RAY_ADDRESS") or None
+        address = self.address or os.environ.get("RAY_ADDRESS") or None
+        if address and address.startswith("ray://"):
+            raise ValueError(f"$RAY_ADDRESS={address!r}: Ray Client addresses (ray://...) are not supported; set "
+                             "\"auto\" or the head's host:port, and run the stage on a node of the cluster")
+        return address
 
 
 def resolved_workers(workers: int, settings: ExecutorSettings | None = None) -> int | None:

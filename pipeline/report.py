@@ -118,6 +118,7 @@ def main(argv: list[str] | None = None) -> None:
     walls.update({f"{s} (training)": row_metrics[s].get("train_wall_s") for s in row_stages if row_metrics[s]})
     walls.update({f"evaluate {m} {t}": by[t]["wall_s"] for m, by in rows.items() for t in by})
     sm = stage_metrics
+    grasp, critic, push = main.trained_by  # the main row's step 1 (GraspNet, CriticNet) and step 2 (PushNet)
     pictures = {t: reports / Path(results_dir(main, t)).relative_to("reports") / "pictures" for t in ev}
     rounds = {n: max(1, round(es["targets_per_seed"] / n)) for n in counts}
     md = [
@@ -145,9 +146,9 @@ def main(argv: list[str] | None = None) -> None:
         "- Our main row uses the simulator's exact masks (the paper's EPG used SAM2 masks); the depth-only row is the "
         "imperfect-mask variant. `push.tau` is our choice (the paper gives no value).",
         f"- Training data: {sm['collect'].get('labels', '?')} grasp labels; GraspNet validation AUC "
-        f"{sm['train_grasp'].get('val_auc', float('nan')):.3f} ({budget(sm['train_grasp'])}); CriticNet "
-        f"validation AUC {sm['train_critic'].get('val_auc', float('nan')):.3f} ({budget(sm['train_critic'])}); "
-        f"PushNet {sm['train_push'].get('steps', 0)} bandit steps.",
+        f"{sm[grasp].get('val_auc', float('nan')):.3f} ({budget(sm[grasp])}); CriticNet "
+        f"validation AUC {sm[critic].get('val_auc', float('nan')):.3f} ({budget(sm[critic])}); "
+        f"PushNet {sm[push].get('steps', 0)} bandit steps.",
         "- Wall time per stage (s): " + ", ".join(f"{s} {w:.0f}" for s, w in walls.items() if w is not None)
         + f"; total {sum(w for w in walls.values() if w is not None) / 60:.1f} min (stage work only).",
         "- All settings: `params.yaml` at that commit; each evaluation's own copy is in "
@@ -164,7 +165,8 @@ def main(argv: list[str] | None = None) -> None:
         "",
         table_one_counts(_merged(ev, rows, "goal"), counts, registry, failed),
         "",
-        _training_notes(registry, row_metrics, row_stages),
+        _training_notes(registry, {**row_metrics, **{metrics_folder(stage_named(s)): m
+                                                     for s, m in stage_metrics.items()}}),
         "",
         "## Push gain (the paper's Fig. `fig:diff`): GSR with pushes minus without",
         "",
@@ -228,7 +230,8 @@ def main(argv: list[str] | None = None) -> None:
         "[`study/README.md`](study/README.md), written by `dvc repro study_report` (a separate stage: this report "
         "does not wait for the study's trainings).", "",
         "## Training", "",
-        "![GraspNet](train_grasp/curve.png) ![CriticNet](train_critic/curve.png) ![PushNet](train_push/curve.png)",
+        " ".join(f"![{net}]({metrics_folder(stage_named(s))}/curve.png)"
+                 for net, s in zip(("GraspNet", "CriticNet", "PushNet"), (grasp, critic, push), strict=True)),
         "",
         "The baselines (goal grasp success and push reward; shaded: the push net learns):", "",
         " ".join(f"![{r.label}]({metrics_folder(stage_named(r.trained_by[0]))}/curve.png)"
@@ -238,9 +241,10 @@ def main(argv: list[str] | None = None) -> None:
     print(f"[report] wrote {reports / 'README.md'}")
 
 
-def _training_notes(registry: dict, row_metrics: dict, row_stages: dict) -> str:
-    """How the other rows were trained: each row's line (``Row.notes``), from its stages' metrics."""
-    by_stage = {stage: row_metrics.get(folder, {}) for folder, stage in row_stages.items()}
+def _training_notes(registry: dict, metrics: dict) -> str:
+    """How the other rows were trained: each row's line (``Row.notes``), from its stages' metrics (``metrics``:
+    {reports folder: metrics.json} of every training stage, the main row's too)."""
+    by_stage = {s.name: metrics.get(metrics_folder(s), {}) for s in all_stages() if s.metrics}
     lines = ["How the other rows were trained (`epg/baselines/`, README \"Differences from the paper\"):", ""]
     lines += [resolve(r.notes)(r, by_stage) for r in registry.values() if r.notes and not r.main]
     return "\n".join(lines)
@@ -251,8 +255,11 @@ def _push_checks(registry: dict, metrics: dict) -> dict:
     out = {}
     for r in sorted(registry.values(), key=lambda r: not r.main):
         if r.push_check:
-            stage = next(stage_named(s) for s in r.trained_by
-                         if any(f.endswith("/push_gain.json") for f in stage_named(s).reports))
+            stage = next((stage_named(s) for s in r.trained_by
+                          if any(f.endswith("/push_gain.json") for f in stage_named(s).reports)), None)
+            if stage is None:
+                raise ValueError(f"row {r.name!r} has push_check={r.push_check!r} but none of its stages "
+                                 f"{r.trained_by} writes push_gain.json")
             out[r.push_check] = metrics.get(metrics_folder(stage), {})
     return out
 

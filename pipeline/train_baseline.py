@@ -14,7 +14,6 @@ from epg.baselines.nets import BaselineNets
 from epg.baselines.network import QNetSettings
 from epg.baselines.settings import METHODS, BaselineSettings
 from epg.baselines.train import BaselineTrainer
-from epg.methods import find
 from epg.report.baseline_curves import plot_baseline_curves
 from epg.sim.config import SimSettings
 from epg.sim.env import PushGraspSim
@@ -28,6 +27,7 @@ from pipeline.params import load_params, section
 def main(argv: list[str] | None = None) -> None:
     ap = stage_parser(__doc__, out=None, reports=None, store="data/grasps.zarr")
     ap.add_argument("--method", required=True, choices=METHODS)
+    ap.add_argument("--label", help="the row's name on its training curve (the registry's label; default: --method)")
     args = ap.parse_args(argv)
     out = Path(args.out or f"data/models/baselines/{args.method}.pt")
     reports = Path(args.reports or f"reports/baselines/{args.method}")
@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> None:
         nets.save(out, {"threshold": gate["threshold"], "gate": gate, "gate_trials": trials})
         reports.mkdir(parents=True, exist_ok=True)
         _write_curve(history, reports / "curve.csv")
-        plot_baseline_curves(history, reports / "curve.png", find(args.method).label)
+        plot_baseline_curves(history, reports / "curve.png", args.label or args.method)
         finish(f"train_baseline {args.method}", run, {**warm, **_metrics(history), **gate}, reports, settings,
                artifacts=(out,))
 

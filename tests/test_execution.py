@@ -97,6 +97,14 @@ def test_bad_executor_settings_are_named():
     assert from_mapping(ExecutorSettings, {"address": "auto"}, "params.yaml: executor").address == "auto"
 
 
+def test_a_ray_client_address_in_the_environment_is_refused(monkeypatch):
+    monkeypatch.setenv("RAY_ADDRESS", "ray://head:10001")
+    with pytest.raises(ValueError, match="RAY_ADDRESS.*not supported"):
+        ExecutorSettings(kind="ray").ray_address()
+    monkeypatch.setenv("RAY_ADDRESS", "head:6379")
+    assert ExecutorSettings(kind="ray").ray_address() == "head:6379"
+
+
 def test_a_running_cluster_is_joined_by_its_address_and_left_running(tmp_path):
     """`ray start --head` (token authentication on, as Ray 2.60 sets it up), then a driver with RAY_ADDRESS: the
     tasks run on that cluster, and the cluster is still up after the driver has gone."""

@@ -3,7 +3,6 @@ paper's two mixed rows, with the stages that train them."""
 
 from __future__ import annotations
 
-from epg.methods import FAMILIES
 from epg.methods.epg import EPG_LOADER
 from epg.methods.spec import Keys, Net, Row, Stage
 
@@ -14,7 +13,6 @@ THRESHOLD = dict(threshold="baselines.grasp_q_threshold",
                  threshold_settings="epg.baselines.settings:BaselineSettings")
 XU, WANG = "data/models/baselines/xu2021.pt", "data/models/baselines/wang2022.pt"
 MIXED_PUSHNET = "data/models/baselines/pushnet_wang_grasp.pt"
-FAMILIES_UP_TO_HERE = FAMILIES[: FAMILIES.index(__name__) + 1]  # what ``find`` imports for a row of this family
 
 
 def _baseline_row(method: str, label: str, order: int, path: str, table_i: dict, table_ii: dict,
@@ -64,14 +62,13 @@ ROWS = {
 def _baseline(method: str) -> Stage:
     reports = f"reports/baselines/{method}"
     return Stage(f"train_baseline_{method}", "pipeline.train_baseline",
-                 ("--method", method, "--store", "data/grasps.zarr", "--out", f"data/models/baselines/{method}.pt",
-                  "--reports", reports),
+                 ("--method", method, "--label", ROWS[method].label, "--store", "data/grasps.zarr", "--out",
+                  f"data/models/baselines/{method}.pt", "--reports", reports),
                  ("sim", "push.reach_m", Keys("baselines", but=("mixed_push_steps",))),
                  data=("data/grasps.zarr",),  # the warm start's trials (baselines.warm_start_steps)
                  outs=(f"data/models/baselines/{method}.pt",),
                  reports=(f"{reports}/settings.json", f"{reports}/curve.png"), metrics=(f"{reports}/metrics.json",),
                  plots=(f"{reports}/curve.csv",),
-                 imports=FAMILIES_UP_TO_HERE,  # ``find(method)`` names the row's label on its curve
                  comment=f"{ROWS[method].label}, trained in our simulator (epg/baselines/train.py)")
 
 

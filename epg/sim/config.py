@@ -47,8 +47,8 @@ class SimSettings:
     """The rest check's window after a push (resets, layouts and executed grasps use ``rest_check_s``). Measured
     with ``python -m epg.bench.rest_check`` (61 pushes on 15-object test scenes): 0.25 s gives 1.5x the pushes per
     second of 1 s, and the pushed scenes stay within the tests' 2 mm when woken (worst 1.6 mm; 2.0 mm at 1 s). At 0.25 s
-    or less the end test spans the whole window, so it is the stricter test here: at most 0.1 mm over the window
-    (0.4 mm/s), and ``rest_tol_m`` never decides."""
+    or less the end test spans the whole window, so it is the stricter test at the window's end: at most 0.1 mm from
+    the window's start (0.4 mm/s); ``rest_tol_m`` still bounds every chunk in between."""
     rest_tol_m: float = 0.0005
     """A quarter of the 2 mm the tests allow over a further second with every object awake: a slow creep or the
     start of a topple moves a few tenths of a millimetre in the first second (measured). It bounds the whole window;

@@ -16,10 +16,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import shlex
 import sys
 from pathlib import Path
 
-from epg.methods import FAMILIES, Keys, Row, Stage, all_rows, all_stages, family_of, find, results_dir
+from epg.methods import FAMILIES, Keys, Row, Stage, all_rows, all_stages, family_of, find, main_row, results_dir
 from epg.methods.epg import STUDY_NETS, study_stages
 from epg.tools.closure import ROOT, import_closure
 
@@ -141,6 +142,7 @@ def stages() -> list[Stage]:
     for s in all_stages():
         (studied if s.name in study else training).append(s)
     rows = all_rows()
+    main_row()  # exactly one main row: its evaluations keep the names evaluate_<task>
     ordered = sorted(rows.values(), key=lambda r: not r.main)  # the main row's (EPG's) evaluations first
     evals = [evaluation_stage(r, t) for r in ordered for t in ("goal", "clearing", "constrained") if t in r.tasks]
     return training + evals + [report_stage(rows, training)] + studied + [study_report_stage(studied, training)]
@@ -152,7 +154,7 @@ def code_deps(stage: Stage) -> list[str]:
 
 
 def _stage_yaml(s: Stage) -> list[str]:
-    cmd = " ".join(["python -m", *([*s.wrapper] if s.wrapper else []), s.module, *s.args])
+    cmd = " ".join(["python -m", *([*s.wrapper] if s.wrapper else []), s.module, *map(shlex.quote, s.args)])
     lines = [f"  {s.name}:" + (f"  # {s.comment}" if s.comment else ""), f"    cmd: {cmd}", "    deps:"]
     lines += [f"      - {d}" for d in (*s.data, *code_deps(s))]
     params = expand_params(s.params)

@@ -107,6 +107,10 @@ def stale_stages(lock_path: Path = ROOT / "dvc.lock", dvc_yaml: Path = ROOT / "d
         why += [f"param {k}" for k in sorted(set(params) | set(params_was)) if params.get(k) != params_was.get(k)]
         if why:
             stale[name] = why
+    kept = {_old_name(name, old) for name in new}
+    for name in old:
+        if name not in kept:
+            stale[name] = ["in dvc.lock but not in dvc.yaml"]
     return stale
 
 

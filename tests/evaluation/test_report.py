@@ -197,7 +197,7 @@ def test_a_new_row_reaches_every_part_of_the_report_from_its_registry_entry(monk
                         "gate_targets": 10, "gate_greedy_success": 0.2, "gate_greedy_ci": [0.05, 0.5],
                         "gate_random_success": 0.2, "gate_random_ci": [0.05, 0.5], "threshold": 0.5,
                         "eval_targets": 4}}
-    notes = report._training_notes(registry, metrics, report._training_stages())
+    notes = report._training_notes(registry, metrics)
     assert "- My method: 12 simulated actions (7 grasps, 5 pushes) in 1.0 min" in notes
     assert notes.index("Xu et al. 2021") < notes.index("My method") < notes.index("Wang et al. 2022")
     assert "my_method" in report.failed_rows(registry, metrics)
@@ -208,3 +208,10 @@ def test_a_new_row_reaches_every_part_of_the_report_from_its_registry_entry(monk
     shown = report._other_pictures(registry, tmp_path)
     assert shown[0] == "Goal-conditioned, Xu et al. 2021, My method and Wang et al. 2022:"
     assert "![my_method_1](evaluate/my_method/goal/pictures/my_method_1.png)" in shown
+
+
+def test_the_study_pages_nets_are_the_registrys_study_nets():
+    from epg.methods.epg import STUDY_NETS
+    from epg.report.sample_efficiency import NETS
+
+    assert NETS == tuple(tag for tag, _, _ in STUDY_NETS)

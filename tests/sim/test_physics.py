@@ -262,3 +262,9 @@ def test_many_pushed_scenes_are_really_at_rest():
     r = run(scenes=30, pushes_per_scene=4)
     assert r["pushes"] >= 50, r  # enough pushes ran unblocked for the check to mean something
     assert r["max_mm"] <= LIMIT_MM, r
+
+
+def test_rest_check_of_a_window_without_a_step_is_not_rest(sim):
+    """A trail with only the window's start shows nothing about rest (and divides by no time)."""
+    sim.load_layout([Placement(CUBE, 0.0, 0.0, 0.0)])
+    assert not sim._still_at_end([(0, np.zeros((1, 3)))])

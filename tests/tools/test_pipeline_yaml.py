@@ -6,6 +6,7 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
+import pytest
 import yaml
 
 import epg.methods.epg as epg_family
@@ -114,3 +115,28 @@ def test_the_report_does_not_wait_for_the_sample_efficiency_study():
     assert study_metrics <= set(by_name["study_report"].data)
     assert {"reports/train_grasp/metrics.json", "reports/twins/train_grasp/metrics.json"} <= set(
         by_name["study_report"].data)
+
+
+def test_the_registry_has_one_main_row_and_names_its_stages(monkeypatch):
+    from epg.methods import main_row, metrics_folder, stage_named
+    from epg.methods.spec import Stage
+
+    assert main_row().name == "epg" and stage_named("train_push_twin").name == "train_push_twin"
+    assert metrics_folder(stage_named("train_push_twin")) == "twins/train_push"
+    with pytest.raises(ValueError, match="unknown stage"):
+        stage_named("train_nothing")
+    with pytest.raises(ValueError, match="writes no metrics"):
+        metrics_folder(Stage("s", "pipeline.report", (), ()))
+    monkeypatch.setitem(epg_family.ROWS, "second", replace(find("epg"), name="second", order=98))
+    with pytest.raises(ValueError, match="exactly one main row"):
+        pipeline_yaml.dvc_yaml()
+
+
+def test_the_baselines_plots_are_the_gated_rows_training_curves(monkeypatch):
+    from epg.methods import baselines
+
+    text = pipeline_yaml.plots_yaml()
+    assert "reports/baselines/xu2021/curve.csv: [success, reward]" in text
+    assert "reports/baselines/wang2022/curve.csv: [success, reward]" in text
+    monkeypatch.setitem(baselines.ROWS, "xu2021", replace(baselines.ROWS["xu2021"], gated=False))
+    assert "reports/baselines/xu2021/curve.csv" not in pipeline_yaml.plots_yaml()

@@ -54,3 +54,6 @@ def test_the_lock_check_names_each_stage_whose_code_params_or_command_changed(tm
     stages["b"]["cmd"] = "python -m y --fast"
     (tmp_path / "dvc.yaml").write_text(yaml.safe_dump({"stages": stages}))
     assert stale_stages(*paths) == {"a": ["dep epg/settings.py"], "b": ["cmd", "param push.steps"]}
+    del stages["b"]  # a stage taken out of the pipeline but left in the lock
+    (tmp_path / "dvc.yaml").write_text(yaml.safe_dump({"stages": stages}))
+    assert stale_stages(*paths) == {"a": ["dep epg/settings.py"], "b": ["in dvc.lock but not in dvc.yaml"]}
