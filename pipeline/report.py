@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> None:
     walls.update({f"{s} (training)": row_metrics[s].get("train_wall_s") for s in row_stages if row_metrics[s]})
     walls.update({f"evaluate {m} {t}": by[t]["wall_s"] for m, by in rows.items() for t in by})
     sm = stage_metrics
-    grasp, critic, push = main.trained_by  # the main row's step 1 (GraspNet, CriticNet) and step 2 (PushNet)
+    g_stage, c_stage, p_stage = main.trained_by  # the main row's step 1 (GraspNet, CriticNet), step 2 (PushNet)
     pictures = {t: reports / Path(results_dir(main, t)).relative_to("reports") / "pictures" for t in ev}
     rounds = {n: max(1, round(es["targets_per_seed"] / n)) for n in counts}
     md = [
@@ -146,9 +146,9 @@ def main(argv: list[str] | None = None) -> None:
         "- Our main row uses the simulator's exact masks (the paper's EPG used SAM2 masks); the depth-only row is the "
         "imperfect-mask variant. `push.tau` is our choice (the paper gives no value).",
         f"- Training data: {sm['collect'].get('labels', '?')} grasp labels; GraspNet validation AUC "
-        f"{sm[grasp].get('val_auc', float('nan')):.3f} ({budget(sm[grasp])}); CriticNet "
-        f"validation AUC {sm[critic].get('val_auc', float('nan')):.3f} ({budget(sm[critic])}); "
-        f"PushNet {sm[push].get('steps', 0)} bandit steps.",
+        f"{sm[g_stage].get('val_auc', float('nan')):.3f} ({budget(sm[g_stage])}); CriticNet "
+        f"validation AUC {sm[c_stage].get('val_auc', float('nan')):.3f} ({budget(sm[c_stage])}); "
+        f"PushNet {sm[p_stage].get('steps', 0)} bandit steps.",
         "- Wall time per stage (s): " + ", ".join(f"{s} {w:.0f}" for s, w in walls.items() if w is not None)
         + f"; total {sum(w for w in walls.values() if w is not None) / 60:.1f} min (stage work only).",
         "- All settings: `params.yaml` at that commit; each evaluation's own copy is in "
@@ -231,7 +231,7 @@ def main(argv: list[str] | None = None) -> None:
         "does not wait for the study's trainings).", "",
         "## Training", "",
         " ".join(f"![{net}]({metrics_folder(stage_named(s))}/curve.png)"
-                 for net, s in zip(("GraspNet", "CriticNet", "PushNet"), (grasp, critic, push), strict=True)),
+                 for net, s in zip(("GraspNet", "CriticNet", "PushNet"), (g_stage, c_stage, p_stage), strict=True)),
         "",
         "The baselines (goal grasp success and push reward; shaded: the push net learns):", "",
         " ".join(f"![{r.label}]({metrics_folder(stage_named(r.trained_by[0]))}/curve.png)"
