@@ -118,6 +118,8 @@ def main(argv: list[str] | None = None) -> None:
     walls.update({f"{s} (training)": row_metrics[s].get("train_wall_s") for s in row_stages if row_metrics[s]})
     walls.update({f"evaluate {m} {t}": by[t]["wall_s"] for m, by in rows.items() for t in by})
     sm = stage_metrics
+    # {reports folder: metrics} of every training stage, the main row's too (rows' notes and PushNet checks)
+    every_metrics = {**row_metrics, **{metrics_folder(stage_named(s)): m for s, m in stage_metrics.items()}}
     g_stage, c_stage, p_stage = main.trained_by  # the main row's step 1 (GraspNet, CriticNet), step 2 (PushNet)
     pictures = {t: reports / Path(results_dir(main, t)).relative_to("reports") / "pictures" for t in ev}
     rounds = {n: max(1, round(es["targets_per_seed"] / n)) for n in counts}
@@ -165,8 +167,7 @@ def main(argv: list[str] | None = None) -> None:
         "",
         table_one_counts(_merged(ev, rows, "goal"), counts, registry, failed),
         "",
-        _training_notes(registry, {**row_metrics, **{metrics_folder(stage_named(s)): m
-                                                     for s, m in stage_metrics.items()}}),
+        _training_notes(registry, every_metrics),
         "",
         "## Push gain (the paper's Fig. `fig:diff`): GSR with pushes minus without",
         "",
@@ -192,8 +193,7 @@ def main(argv: list[str] | None = None) -> None:
         "are those whose first imagined grasp fails under the row's own grasp module (for the PushNet trained "
         "against Wang's grasp module, Wang's).",
         "",
-        pushnet_check_table(_push_checks(registry, {**row_metrics, **{
-            metrics_folder(stage_named(s)): m for s, m in stage_metrics.items()}})),
+        pushnet_check_table(_push_checks(registry, every_metrics)),
         "",
         "## Table II: clutter clearing (GSR and DR, %, without / with pushes)",
         "",
@@ -255,8 +255,8 @@ def _push_checks(registry: dict, metrics: dict) -> dict:
     out = {}
     for r in sorted(registry.values(), key=lambda r: not r.main):
         if r.push_check:
-            stage = next((stage_named(s) for s in r.trained_by
-                          if any(f.endswith("/push_gain.json") for f in stage_named(s).reports)), None)
+            stages = (stage_named(s) for s in r.trained_by)
+            stage = next((st for st in stages if any(f.endswith("/push_gain.json") for f in st.reports)), None)
             if stage is None:
                 raise ValueError(f"row {r.name!r} has push_check={r.push_check!r} but none of its stages "
                                  f"{r.trained_by} writes push_gain.json")
