@@ -844,6 +844,7 @@ stages:
       - epg/sim/env.py
       - epg/sim/footprint.py
       - epg/sim/gripper.py
+      - epg/sim/layouts.py
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
@@ -920,6 +921,7 @@ stages:
       - epg/sim/env.py
       - epg/sim/footprint.py
       - epg/sim/gripper.py
+      - epg/sim/layouts.py
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
@@ -998,6 +1000,7 @@ stages:
       - epg/sim/env.py
       - epg/sim/footprint.py
       - epg/sim/gripper.py
+      - epg/sim/layouts.py
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
@@ -1076,6 +1079,7 @@ stages:
       - epg/sim/env.py
       - epg/sim/footprint.py
       - epg/sim/gripper.py
+      - epg/sim/layouts.py
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
@@ -1157,6 +1161,7 @@ stages:
       - epg/sim/env.py
       - epg/sim/footprint.py
       - epg/sim/gripper.py
+      - epg/sim/layouts.py
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
@@ -1240,6 +1245,7 @@ stages:
       - epg/sim/env.py
       - epg/sim/footprint.py
       - epg/sim/gripper.py
+      - epg/sim/layouts.py
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
@@ -1318,6 +1324,7 @@ stages:
       - epg/sim/env.py
       - epg/sim/footprint.py
       - epg/sim/gripper.py
+      - epg/sim/layouts.py
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
@@ -1399,6 +1406,7 @@ stages:
       - epg/sim/env.py
       - epg/sim/footprint.py
       - epg/sim/gripper.py
+      - epg/sim/layouts.py
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
@@ -1482,6 +1490,7 @@ stages:
       - epg/sim/env.py
       - epg/sim/footprint.py
       - epg/sim/gripper.py
+      - epg/sim/layouts.py
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
@@ -1561,6 +1570,7 @@ stages:
       - epg/sim/env.py
       - epg/sim/footprint.py
       - epg/sim/gripper.py
+      - epg/sim/layouts.py
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
@@ -1643,6 +1653,7 @@ stages:
       - epg/sim/env.py
       - epg/sim/footprint.py
       - epg/sim/gripper.py
+      - epg/sim/layouts.py
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
@@ -1719,6 +1730,7 @@ stages:
       - epg/sim/env.py
       - epg/sim/footprint.py
       - epg/sim/gripper.py
+      - epg/sim/layouts.py
       - epg/sim/masks.py
       - epg/sim/objects.py
       - epg/tracking.py
@@ -1749,6 +1761,319 @@ stages:
       - reports/evaluate/epg_non_equi/goal/metrics.json:
           cache: false
 
+  objects:  # object sets the nets never saw: pybullet_data's household meshes, generated shapes
+    cmd: python -m pipeline.objects --out data/objects --reports reports/objects
+    deps:
+      - epg/action_space.py
+      - epg/evaluation/settings.py
+      - epg/gripper_geometry.py
+      - epg/models/__init__.py
+      - epg/models/augmentation.py
+      - epg/models/checkpoint.py
+      - epg/models/configuration.py
+      - epg/models/criticnet.py
+      - epg/models/factory.py
+      - epg/models/graph_attention.py
+      - epg/models/graspnet.py
+      - epg/models/inputs.py
+      - epg/models/pushnet.py
+      - epg/models/twins.py
+      - epg/models/unet.py
+      - epg/report/draw.py
+      - epg/settings.py
+      - epg/sim/actions.py
+      - epg/sim/camera.py
+      - epg/sim/config.py
+      - epg/sim/env.py
+      - epg/sim/everyday.py
+      - epg/sim/footprint.py
+      - epg/sim/gripper.py
+      - epg/sim/objects.py
+      - epg/tracking.py
+      - pipeline/common.py
+      - pipeline/objects.py
+      - pipeline/params.py
+    params:
+      - sim
+      - evaluate.everyday_per_kind
+      - evaluate.seed
+    outs:
+      - data/objects
+      - reports/objects/objects.json:
+          cache: false
+      - reports/objects/pictures:
+          cache: false
+
+  layouts:  # generated constrained spaces that pass the eight cases' check
+    cmd: python -m pipeline.layouts --reports reports/layouts
+    deps:
+      - epg/action_space.py
+      - epg/evaluation/settings.py
+      - epg/gripper_geometry.py
+      - epg/models/__init__.py
+      - epg/models/augmentation.py
+      - epg/models/checkpoint.py
+      - epg/models/configuration.py
+      - epg/models/criticnet.py
+      - epg/models/factory.py
+      - epg/models/graph_attention.py
+      - epg/models/graspnet.py
+      - epg/models/inputs.py
+      - epg/models/pushnet.py
+      - epg/models/twins.py
+      - epg/models/unet.py
+      - epg/report/draw.py
+      - epg/settings.py
+      - epg/sim/actions.py
+      - epg/sim/camera.py
+      - epg/sim/config.py
+      - epg/sim/constrained.py
+      - epg/sim/env.py
+      - epg/sim/footprint.py
+      - epg/sim/gripper.py
+      - epg/sim/layouts.py
+      - epg/sim/objects.py
+      - epg/tracking.py
+      - pipeline/common.py
+      - pipeline/layouts.py
+      - pipeline/params.py
+    params:
+      - sim
+      - evaluate.layouts_per_kind
+      - evaluate.layout_tries
+    outs:
+      - reports/layouts/layouts.json:
+          cache: false
+      - reports/layouts/pictures:
+          cache: false
+
+  evaluate_goal_household:  # generalisation: EPG on the household objects
+    cmd: python -m pipeline.evaluate --task goal --method epg --net graspnet=data/models/graspnet.pt --net criticnet=data/models/criticnet_finetuned.pt --net pushnet=data/models/pushnet.pt --objects data/objects/household --no-mask-variants --out reports/evaluate/generalisation/household
+    deps:
+      - data/models/graspnet.pt
+      - data/models/criticnet_finetuned.pt
+      - data/models/pushnet.pt
+      - data/objects
+      - epg/action_space.py
+      - epg/devices.py
+      - epg/evaluation/results.py
+      - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
+      - epg/evaluation/tasks.py
+      - epg/execution.py
+      - epg/gripper_geometry.py
+      - epg/methods/__init__.py
+      - epg/methods/epg.py
+      - epg/methods/spec.py
+      - epg/models/__init__.py
+      - epg/models/augmentation.py
+      - epg/models/checkpoint.py
+      - epg/models/configuration.py
+      - epg/models/criticnet.py
+      - epg/models/factory.py
+      - epg/models/graph_attention.py
+      - epg/models/graspnet.py
+      - epg/models/inputs.py
+      - epg/models/pushnet.py
+      - epg/models/twins.py
+      - epg/models/unet.py
+      - epg/policy/decision.py
+      - epg/policy/episodes.py
+      - epg/policy/factory.py
+      - epg/policy/grasp_module.py
+      - epg/policy/grasping.py
+      - epg/policy/imagination.py
+      - epg/policy/pushing.py
+      - epg/report/draw.py
+      - epg/report/episodes.py
+      - epg/settings.py
+      - epg/sim/actions.py
+      - epg/sim/camera.py
+      - epg/sim/config.py
+      - epg/sim/constrained.py
+      - epg/sim/env.py
+      - epg/sim/footprint.py
+      - epg/sim/gripper.py
+      - epg/sim/layouts.py
+      - epg/sim/masks.py
+      - epg/sim/objects.py
+      - epg/tracking.py
+      - epg/train/push_settings.py
+      - pipeline/common.py
+      - pipeline/evaluate.py
+      - pipeline/params.py
+    params:
+      - sim
+      - push.max
+      - push.tau
+      - push.reach_m
+      - evaluate.object_counts
+      - evaluate.seeds
+      - evaluate.targets_per_seed
+      - evaluate.pictures
+      - evaluate.seed
+      - evaluate.masks
+    outs:
+      - reports/evaluate/generalisation/household/results.json:
+          cache: false
+      - reports/evaluate/generalisation/household/table.csv:
+          cache: false
+      - reports/evaluate/generalisation/household/pictures:
+          cache: false
+    metrics:
+      - reports/evaluate/generalisation/household/metrics.json:
+          cache: false
+
+  evaluate_goal_everyday:  # generalisation: EPG on the everyday objects
+    cmd: python -m pipeline.evaluate --task goal --method epg --net graspnet=data/models/graspnet.pt --net criticnet=data/models/criticnet_finetuned.pt --net pushnet=data/models/pushnet.pt --objects data/objects/everyday/test --no-mask-variants --out reports/evaluate/generalisation/everyday
+    deps:
+      - data/models/graspnet.pt
+      - data/models/criticnet_finetuned.pt
+      - data/models/pushnet.pt
+      - data/objects
+      - epg/action_space.py
+      - epg/devices.py
+      - epg/evaluation/results.py
+      - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
+      - epg/evaluation/tasks.py
+      - epg/execution.py
+      - epg/gripper_geometry.py
+      - epg/methods/__init__.py
+      - epg/methods/epg.py
+      - epg/methods/spec.py
+      - epg/models/__init__.py
+      - epg/models/augmentation.py
+      - epg/models/checkpoint.py
+      - epg/models/configuration.py
+      - epg/models/criticnet.py
+      - epg/models/factory.py
+      - epg/models/graph_attention.py
+      - epg/models/graspnet.py
+      - epg/models/inputs.py
+      - epg/models/pushnet.py
+      - epg/models/twins.py
+      - epg/models/unet.py
+      - epg/policy/decision.py
+      - epg/policy/episodes.py
+      - epg/policy/factory.py
+      - epg/policy/grasp_module.py
+      - epg/policy/grasping.py
+      - epg/policy/imagination.py
+      - epg/policy/pushing.py
+      - epg/report/draw.py
+      - epg/report/episodes.py
+      - epg/settings.py
+      - epg/sim/actions.py
+      - epg/sim/camera.py
+      - epg/sim/config.py
+      - epg/sim/constrained.py
+      - epg/sim/env.py
+      - epg/sim/footprint.py
+      - epg/sim/gripper.py
+      - epg/sim/layouts.py
+      - epg/sim/masks.py
+      - epg/sim/objects.py
+      - epg/tracking.py
+      - epg/train/push_settings.py
+      - pipeline/common.py
+      - pipeline/evaluate.py
+      - pipeline/params.py
+    params:
+      - sim
+      - push.max
+      - push.tau
+      - push.reach_m
+      - evaluate.object_counts
+      - evaluate.seeds
+      - evaluate.targets_per_seed
+      - evaluate.pictures
+      - evaluate.seed
+      - evaluate.masks
+    outs:
+      - reports/evaluate/generalisation/everyday/results.json:
+          cache: false
+      - reports/evaluate/generalisation/everyday/table.csv:
+          cache: false
+      - reports/evaluate/generalisation/everyday/pictures:
+          cache: false
+    metrics:
+      - reports/evaluate/generalisation/everyday/metrics.json:
+          cache: false
+
+  evaluate_layouts:  # generalisation: EPG on generated constrained spaces
+    cmd: python -m pipeline.evaluate --task layouts --method epg --net graspnet=data/models/graspnet.pt --net criticnet=data/models/criticnet_finetuned.pt --net pushnet=data/models/pushnet.pt --layouts reports/layouts/layouts.json --out reports/evaluate/generalisation/layouts
+    deps:
+      - data/models/graspnet.pt
+      - data/models/criticnet_finetuned.pt
+      - data/models/pushnet.pt
+      - reports/layouts/layouts.json
+      - epg/action_space.py
+      - epg/devices.py
+      - epg/evaluation/results.py
+      - epg/evaluation/settings.py
+      - epg/evaluation/stats.py
+      - epg/evaluation/tasks.py
+      - epg/execution.py
+      - epg/gripper_geometry.py
+      - epg/methods/__init__.py
+      - epg/methods/epg.py
+      - epg/methods/spec.py
+      - epg/models/__init__.py
+      - epg/models/augmentation.py
+      - epg/models/checkpoint.py
+      - epg/models/configuration.py
+      - epg/models/criticnet.py
+      - epg/models/factory.py
+      - epg/models/graph_attention.py
+      - epg/models/graspnet.py
+      - epg/models/inputs.py
+      - epg/models/pushnet.py
+      - epg/models/twins.py
+      - epg/models/unet.py
+      - epg/policy/decision.py
+      - epg/policy/episodes.py
+      - epg/policy/factory.py
+      - epg/policy/grasp_module.py
+      - epg/policy/grasping.py
+      - epg/policy/imagination.py
+      - epg/policy/pushing.py
+      - epg/report/draw.py
+      - epg/report/episodes.py
+      - epg/settings.py
+      - epg/sim/actions.py
+      - epg/sim/camera.py
+      - epg/sim/config.py
+      - epg/sim/constrained.py
+      - epg/sim/env.py
+      - epg/sim/footprint.py
+      - epg/sim/gripper.py
+      - epg/sim/layouts.py
+      - epg/sim/masks.py
+      - epg/sim/objects.py
+      - epg/tracking.py
+      - epg/train/push_settings.py
+      - pipeline/common.py
+      - pipeline/evaluate.py
+      - pipeline/params.py
+    params:
+      - sim
+      - push.max
+      - push.tau
+      - push.reach_m
+      - evaluate.masks
+      - evaluate.pictures
+    outs:
+      - reports/evaluate/generalisation/layouts/results.json:
+          cache: false
+      - reports/evaluate/generalisation/layouts/table.csv:
+          cache: false
+      - reports/evaluate/generalisation/layouts/pictures:
+          cache: false
+    metrics:
+      - reports/evaluate/generalisation/layouts/metrics.json:
+          cache: false
+
   report:  # reports/README.md: Tables I-III, the push-gain chart, pictures, times
     cmd: python -m pipeline.report --reports reports
     deps:
@@ -1764,6 +2089,9 @@ stages:
       - reports/evaluate/goal/results.json
       - reports/evaluate/clearing/results.json
       - reports/evaluate/constrained/results.json
+      - reports/evaluate/generalisation/household/results.json
+      - reports/evaluate/generalisation/everyday/results.json
+      - reports/evaluate/generalisation/layouts/results.json
       - reports/collect/metrics.json
       - reports/train_grasp/metrics.json
       - reports/train_critic/metrics.json

@@ -198,6 +198,9 @@ evaluate:
   - 7
   - 8
   constrained_iterations: 10
+  everyday_per_kind: 10
+  layouts_per_kind: 8
+  layout_tries: 40
   pictures: 4
   workers: 0
   seed: 0

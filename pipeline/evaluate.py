@@ -1,11 +1,15 @@
 """DVC stages `evaluate_goal`, `evaluate_clearing`, `evaluate_constrained`: one of the paper's simulated tasks
 (Tables I-III) with the trained policy, over worker processes; results, metrics, episode pictures and one MLflow
-run per configuration and object count (or case)."""
+run per configuration and object count (or case).
+
+The generalisation stages run the same script: the goal task on object sets the nets never saw (``--objects``, a
+folder written by ``pipeline.objects``), and the ``layouts`` task on generated constrained spaces (``--layouts``,
+the kept layouts of ``pipeline.layouts``)."""
 
 from __future__ import annotations
 
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -22,21 +26,26 @@ from epg.train.push_settings import PushSettings
 from pipeline.common import stage_parser, tracked, write_json
 from pipeline.params import load_params, section
 
-RATES = {"goal": ("gsr", "me"), "clearing": ("gsr", "dr"), "constrained": ("success",)}  # each task's rates
+RATES = {"goal": ("gsr", "me"), "clearing": ("gsr", "dr"), "constrained": ("success",),
+         "layouts": ("success",)}  # each task's rates
+ARRANGED = ("constrained", "layouts")  # tasks on arranged scenes: one target among placed objects
 
 
-def configs_for(task: str, es: EvalSettings, ps: PushSettings, row: Row, tau: float) -> list[Config]:
+def configs_for(task: str, es: EvalSettings, ps: PushSettings, row: Row, tau: float,
+                mask_variants: bool = True) -> list[Config]:
     """The configurations a task evaluates for a row: with ``push.max`` pushes (grasp threshold ``tau``, the
     row's own), without pushes where the row's ``no_push_tasks`` ask (the push-gain chart's reference, Table II's
-    "without"), and (goal task) with each further mask source where the row has ``mask_variants``."""
-    if task not in row.tasks:
+    "without"), and (goal task) with each further mask source where the row has ``mask_variants`` (and
+    ``mask_variants`` is not turned off). The layouts task follows the constrained task's rules."""
+    as_task = "constrained" if task == "layouts" else task
+    if as_task not in row.tasks:
         raise ValueError(f"method {row.name!r} is not evaluated on the {task} task (its tasks: {row.tasks})")
     # the baselines' codes gate their pushes by the goal's border occupancy on arranged scenes (Table III) only
-    gate = row.border_occupancy if task == "constrained" else None
+    gate = row.border_occupancy if task in ARRANGED else None
     rows = [Config(row.name, es.masks[0], ps.max, tau, ps.reach_m, row.method, gate)]
-    if ps.max > 0 and task in row.no_push_tasks:  # with push.max = 0 the two are the same policy
+    if ps.max > 0 and as_task in row.no_push_tasks:  # with push.max = 0 the two are the same policy
         rows.append(Config(f"{row.name}_no_push", es.masks[0], 0, tau, ps.reach_m, row.method))
-    if task == "goal" and row.mask_variants:
+    if task == "goal" and row.mask_variants and mask_variants:
         rows += [Config(f"{row.name}_{m}", m, ps.max, tau, ps.reach_m, row.method)
                  for m in es.masks[1:] if m != es.masks[0]]
     return rows
@@ -71,6 +80,28 @@ def row_threshold(params: dict, row: Row, paths: dict[str, str]) -> float:
     return getattr(section(params, name, resolve(row.threshold_settings)), key)
 
 
+def read_layouts(path: str) -> list[tuple[str, int]]:
+    """The kept layouts of ``pipeline.layouts`` as (kind, seed) pairs; a missing or malformed file is named."""
+    import json
+
+    from epg.sim.layouts import KINDS
+
+    f = Path(path)
+    if not f.is_file():
+        raise SystemExit(f"--layouts {path}: no such file; run `dvc repro layouts`")
+    try:
+        kept = json.loads(f.read_text())["kept"]
+        pairs = [(str(k["kind"]), int(k["seed"])) for k in kept]
+    except (ValueError, KeyError, TypeError) as e:
+        raise SystemExit(f"--layouts {path}: not a layouts file of pipeline.layouts ('kept': [{{kind, seed}}]): "
+                         f"{e!r}") from None
+    bad = sorted({k for k, _ in pairs} - set(KINDS))
+    if bad or not pairs:
+        raise SystemExit(f"--layouts {path}: " + (f"unknown kinds {bad} (known: {KINDS})" if bad else
+                                                   "keeps no layout"))
+    return pairs
+
+
 def net_paths(row: Row, items: list[str]) -> dict[str, str]:
     """{role: checkpoint path} of the row's nets: the registry's paths, with ``--net ROLE=PATH`` overrides."""
     paths = {n.role: n.path for n in row.nets}
@@ -95,13 +126,27 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--net", action="append", default=[], metavar="ROLE=PATH",
                     help="another checkpoint for one of the row's nets (default: the registry's paths)")
     ap.add_argument("--workers", type=int, default=None, help="override evaluate.workers (results do not change)")
+    ap.add_argument("--objects", default=None, metavar="SET",
+                    help="the clutter's object set instead of evaluate.objects: test, train or a folder of meshes")
+    ap.add_argument("--layouts", default=None, metavar="FILE",
+                    help="layouts task: the kept layouts (layouts.json of pipeline.layouts)")
+    ap.add_argument("--no-mask-variants", action="store_true",
+                    help="goal task: only the first of evaluate.masks (no further mask-source rows)")
     args = ap.parse_args(argv)
+    if (args.task == "layouts") != (args.layouts is not None):
+        raise SystemExit("--layouts FILE goes with --task layouts, and the layouts task needs it")
     row = find(args.method)
     out = Path(args.out or results_dir(row, args.task))
     params = load_params(args.params)
     sim_s = section(params, "sim", SimSettings)
     ps = section(params, "push", PushSettings)
     es = section(params, "evaluate", EvalSettings)
+    if args.objects is not None:
+        try:
+            es = replace(es, objects=args.objects).validate()
+        except ValueError as e:
+            raise SystemExit(f"--objects {args.objects!r}: {e}") from None
+    layouts = read_layouts(args.layouts) if args.layouts else None
     paths = net_paths(row, args.net)
     # the crop CriticNet was trained on, from its checkpoint (rows without CriticNet score with their own nets)
     crop = critic_crop_px(paths["criticnet"]) if "criticnet" in paths else 0
@@ -109,8 +154,8 @@ def main(argv: list[str] | None = None) -> None:
     # every net of the row by (role, path, its registry loader); Models' graspnet/criticnet/pushnet slots are for
     # callers that load EPG's three checkpoints directly
     models = Models(None, None, None, crop, tuple((r, p, loaders[r]) for r, p in paths.items()))
-    configs = configs_for(args.task, es, ps, row, row_threshold(params, row, paths))
-    units = task_units(args.task, configs, es)
+    configs = configs_for(args.task, es, ps, row, row_threshold(params, row, paths), not args.no_mask_variants)
+    units = task_units(args.task, configs, es, layouts)
     ex = section(params, "executor", ExecutorSettings)
     workers = args.workers if args.workers is not None else es.workers  # 0: every core (or Ray cluster CPU)
     print(f"[evaluate {args.task}] {len(units)} units ({', '.join(c.name for c in configs)}) on "
@@ -156,7 +201,7 @@ def _headline(task: str, v: dict) -> str:
     return f"{v['successes']}/{v['iterations']}"
 
 
-EPISODES = {"goal": "targets", "clearing": "episodes", "constrained": "iterations"}
+EPISODES = {"goal": "targets", "clearing": "episodes", "constrained": "iterations", "layouts": "iterations"}
 """What one episode of each task is, as its summary counts them: a target, a clearing scene, an iteration."""
 
 
@@ -169,7 +214,7 @@ def _metrics(task: str, summary: dict, gain: dict | None, wall: float) -> dict:
     m: dict = {"wall_s": wall, "episodes_per_s": episodes / max(wall, 1e-9)}
     for config, by in summary.items():
         m[config] = {key: {k: v[k]["rate"] for k in keys} for key, v in by.items()}
-        if task == "constrained":
+        if task in ARRANGED:
             m[config]["total"] = sum(v["successes"] for v in by.values())
     if gain:
         m["push_gain"] = {k: v["gain"] for k, v in gain.items()}
@@ -230,7 +275,7 @@ def _log_runs(task: str, summary: dict, settings: dict, params: dict) -> None:
         for key, v in by.items():
             tags = {"profile": settings["profile"], "task": task, "method": settings["method"], "config": config,
                     "masks": c["masks"], "max_pushes": str(c["max_pushes"]),
-                    ("case" if task == "constrained" else "objects"): key}
+                    ("case" if task in ARRANGED else "objects"): key}
             with tracked(f"evaluate_{task}", settings, True, tags):
                 mlflow.set_tag("mlflow.runName", f"evaluate_{task}:{config}:{key}")
                 flat = {}

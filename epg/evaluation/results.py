@@ -14,8 +14,8 @@ def _rate(k: int, n: int) -> dict:
 
 
 def summarize(task: str, results: list[dict]) -> dict:
-    """{config: {key: numbers}} for one task; keys are object counts (goal, clearing) or cases (constrained),
-    as strings (JSON)."""
+    """{config: {key: numbers}} for one task; keys are object counts (goal, clearing), cases (constrained) or
+    layout kinds (layouts), as strings (JSON)."""
     groups: dict[str, dict[str, list[dict]]] = {}
     for r in results:
         groups.setdefault(r["config"], {}).setdefault(str(r["key"]), []).append(r)
@@ -54,7 +54,7 @@ def _constrained(rows: list[dict]) -> dict:
             "successes_without_push": sum(r["success"] and r["pushes"] == 0 for r in rows)}
 
 
-SUMMARIES = {"goal": _goal, "clearing": _clearing, "constrained": _constrained}
+SUMMARIES = {"goal": _goal, "clearing": _clearing, "constrained": _constrained, "layouts": _constrained}
 
 
 def newcombe(k1: int, n1: int, k2: int, n2: int) -> tuple[float, float]:

@@ -33,6 +33,13 @@ class EvalSettings:  # the paper's simulated tasks (Tables I-III) with the train
     constrained_cases: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 7, 8)
     constrained_iterations: int = 10
     """Iterations per constrained case (paper: 10), each a layout seed (rotation, sizes, gaps)."""
+    everyday_per_kind: int = 10  # pipeline.objects: every fifth of each kind is a test object
+    """Objects per kind of the generated everyday set (``epg.sim.everyday``; a fifth of them, index % 5 == 0, are
+    its test objects, the ones the generalisation stage evaluates on)."""
+    layouts_per_kind: int = 8
+    """Generated constrained spaces kept per kind (``epg.sim.layouts``; 5 kinds)."""
+    layout_tries: int = 40
+    """Seeds tried per kind at most, to keep ``layouts_per_kind`` that pass the check."""
     pictures: int = 4
     """Episode pictures written per task and configuration."""
     workers: int = 0  # 0 = all cores; the results do not depend on it
@@ -46,6 +53,12 @@ class EvalSettings:  # the paper's simulated tasks (Tables I-III) with the train
         for name in ("seeds", "targets_per_seed", "clearing_max_failures", "clearing_actions_per_object"):
             if getattr(self, name) < 1:
                 raise ValueError(f"evaluate.{name} must be >= 1 (got {getattr(self, name)})")
+        for name in ("everyday_per_kind", "layouts_per_kind", "layout_tries"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"evaluate.{name} must be >= 1 (got {getattr(self, name)})")
+        if self.layout_tries < self.layouts_per_kind:
+            raise ValueError(f"evaluate.layout_tries ({self.layout_tries}) must be at least evaluate.layouts_per_kind "
+                             f"({self.layouts_per_kind})")
         for name in ("constrained_iterations", "pictures", "workers", "seed"):
             if getattr(self, name) < 0:
                 raise ValueError(f"evaluate.{name} must be >= 0 (got {getattr(self, name)})")

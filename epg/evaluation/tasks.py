@@ -45,7 +45,9 @@ from epg.sim.masks import mask_source
 TABLE_SCENES_SEED = 424242  # the evaluation tables' scenes (goal, clearing): never training seeds (collection: 0-based
 # SeedSequence streams), never the push-gain check's (epg.evaluation.push_gain.PUSH_GAIN_SCENES_SEED)
 MIN_MASK_M2 = 1e-4  # masks under 1 cm^2 (objects almost hidden) are not targets: 10 px at 128 px, as in collection
-TASKS = ("goal", "clearing", "constrained")
+TASKS = ("goal", "clearing", "constrained", "layouts")
+"""The tasks: the paper's three (Tables I-III) and ``layouts``, generated constrained spaces (``epg.sim.layouts``,
+its units given by ``pipeline.layouts``' kept layouts)."""
 
 
 @dataclass(frozen=True)
@@ -66,9 +68,9 @@ class Config:
 class Unit:
     task: str
     config: Config
-    key: int  # object count (goal, clearing) or case (constrained)
+    key: int | str  # object count (goal, clearing), case (constrained) or layout kind (layouts)
     seed: int  # evaluation seed (goal, clearing) or 0
-    round: int  # round (goal, clearing) or iteration (constrained)
+    round: int  # round (goal, clearing), iteration (constrained) or the layout's seed (layouts)
     trace: bool = False  # keep pictures' data of the first pushed episode
 
 
@@ -261,7 +263,20 @@ def constrained_iteration(ctx: Context, unit: Unit) -> dict:
     return ep
 
 
-RUNNERS = {"goal": goal_round, "clearing": clearing_round, "constrained": constrained_iteration}
+def layout_iteration(ctx: Context, unit: Unit) -> dict:
+    """One generated constrained space (kind ``unit.key``, seed ``unit.round``): the same episode as a case."""
+    from epg.sim.layouts import generated_layout
+
+    sim, policy, masks = ctx.sim, policy_for(ctx, unit.config), mask_source(unit.config.masks)
+    sim.load_layout(generated_layout(unit.key, unit.round, sim.space.center_xy).placements)
+    obs = sim.observe()
+    ep = target_episode(sim, policy, masks, obs, masks.labels(obs), 1, trace=unit.trace)
+    ep.update(case=unit.key, iteration=unit.round)
+    return ep
+
+
+RUNNERS = {"goal": goal_round, "clearing": clearing_round, "constrained": constrained_iteration,
+           "layouts": layout_iteration}
 
 
 # ------------------------------------------------------------------------------------------------------- workers
@@ -303,12 +318,17 @@ def _close_worker() -> None:
     _CTX.pop("ctx").sim.close()
 
 
-def task_units(task: str, configs: list[Config], es: EvalSettings) -> list[Unit]:
+def task_units(task: str, configs: list[Config], es: EvalSettings,
+               layouts: list[tuple[str, int]] | None = None) -> list[Unit]:
     """Every unit of a task, with picture traces for ``es.pictures`` units of each configuration, spread over the
-    object counts (or cases)."""
+    object counts (or cases); the layouts task's units are ``layouts``, (kind, seed) pairs."""
+    if (task == "layouts") != (layouts is not None):
+        raise ValueError("the layouts task, and only it, takes a list of (kind, seed) layouts")
     units = []
     for config in configs:
-        if task == "constrained":
+        if task == "layouts":
+            keys = [(kind, 0, seed) for kind, seed in layouts]
+        elif task == "constrained":
             keys = [(c, 0, i) for c in es.constrained_cases for i in range(es.constrained_iterations)]
         else:
             keys = [(n, s, r) for n in es.object_counts for s in range(es.seeds) for r in range(es.rounds(n))]

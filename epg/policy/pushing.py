@@ -2,9 +2,14 @@
 
 Candidate pushes (a departure from the paper, which does not say how it restricts its 128 x 128 x 18 push
 actions): the start pixel lies on free table (no object within the closed fingers' half-width, so the fingers can
-get down to push height), within ``reach_m`` of the target's centre, and the 10 cm path from it hits an object
-(a push through empty space cannot help). The same candidates serve PushNet, the random-push baseline and
-exploration, so the comparisons between them are fair.
+get down to push height), the gripper fits there (nothing under the closed fingers above push height, nothing
+under the palm as high as the palm's underside: ``StartCheck``), it is within ``reach_m`` of the target's centre,
+and the 10 cm path from it hits an object (a push through empty space cannot help). The same candidates serve
+PushNet, the random-push baseline and exploration, so the comparisons between them are fair.
+
+Before the gripper check, 25-32 % of the pushes EPG chose in 15- and 25-object piles were refused by the simulator
+(``PushResult.blocked``: an object 60-70 mm tall under the palm, whose underside is 62 mm up during a push), and
+every push it chose next to blocks 7-10 cm tall was (measured, 2026-12-18).
 """
 
 from __future__ import annotations
@@ -19,6 +24,55 @@ import torch
 
 from epg.action_space import TABLE_HEIGHT_M, ActionSpace
 from epg.devices import device_of
+from epg.gripper_geometry import GripperGeometry
+from epg.sim.footprint import Footprints
+
+PUSH_HEIGHT_M = 0.012  # sim.push_height_m's default: the fingertips' height during a push
+START_MARGIN_M = 0.005  # height-map pixels sample an object's top; the simulator tests the exact shapes
+PALM_MARGIN_M = 0.012  # the palm's: with 5 mm, 2 of 94 chosen or tall-side pushes were still refused (objects
+# 51-57 mm high in the height map under a palm 62 mm up: mesh peaks between pixels, Bullet's collision margins)
+
+
+@dataclass(frozen=True)
+class StartCheck:
+    """Where the gripper can start a push, from the height map: the simulator refuses a start
+    (``SimActions.push``) where an object is under the closed fingers above the fingertips (at ``push_height_m``)
+    or reaches the palm (``finger_length_m`` above them). The gripper and push height are the simulator's
+    defaults (``sim.gripper``, ``sim.push_height_m``); a run that changes them should build its own."""
+
+    gripper: GripperGeometry = GripperGeometry()
+    push_height_m: float = PUSH_HEIGHT_M
+
+    def start_ok(self, height: np.ndarray, space: ActionSpace, theta: float) -> np.ndarray:
+        """(H, W) bool: starts of pushes in direction ``theta`` where the gripper fits."""
+        fp = _footprints(self.gripper, space.pixel_size_m)
+        yaw = theta + np.pi / 2  # the simulator's: closing axis across the motion
+        h = height.astype(np.float32)
+        closed = _max_under(h, fp.closed, yaw, space.pixel_size_m, grow_px=1)
+        palm = _max_under(h, fp.palm, yaw, space.pixel_size_m)
+        return ((closed <= self.push_height_m - START_MARGIN_M / 2)
+                & (palm <= self.push_height_m + self.gripper.finger_length_m - PALM_MARGIN_M))
+
+
+@functools.lru_cache(maxsize=8)
+def _footprints(gripper: GripperGeometry, pixel_size_m: float) -> Footprints:
+    return Footprints.build(gripper, pixel_size_m)
+
+
+def _max_under(height: np.ndarray, points: np.ndarray, yaw: float, px: float, grow_px: int = 0) -> np.ndarray:
+    """At every pixel, the max of ``height`` over the gripper-frame ``points`` placed there at ``yaw`` (the
+    image's outside counts as table), as ``epg.sim.footprint.sample_max`` samples one pose; ``grow_px`` widens
+    the footprint by that many pixels all round (the closed fingers: an object's edge within a pixel of them
+    touched a finger, 2 of 30 tall-side pushes in a 25-object pile, measured)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    dr = np.rint(-(s * points[:, 0] + c * points[:, 1]) / px).astype(int)  # rows run against +y
+    dc = np.rint((c * points[:, 0] - s * points[:, 1]) / px).astype(int)
+    a = int(max(np.abs(dr).max(), np.abs(dc).max()))
+    kernel = np.zeros((2 * a + 1, 2 * a + 1), np.uint8)
+    kernel[a + dr, a + dc] = 1
+    if grow_px:
+        kernel = cv2.dilate(np.pad(kernel, grow_px), np.ones((2 * grow_px + 1,) * 2, np.uint8))
+    return cv2.dilate(height, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
 
 
 @dataclass
@@ -32,8 +86,9 @@ class PushChoice:
 
 def push_candidates(height: np.ndarray, target_mask: np.ndarray, space: ActionSpace, push_distance_m: float,
                     clearance_m: float = 0.014, reach_m: float = 0.12,
-                    exclude: set | frozenset = frozenset()) -> np.ndarray:
-    """(n_push, H, W) bool: pushes that start on free table near the target and run into some object.
+                    exclude: set | frozenset = frozenset(), start: StartCheck = StartCheck()) -> np.ndarray:
+    """(n_push, H, W) bool: pushes that start on free table near the target, where the gripper fits
+    (``start``), and run into some object.
 
     ``exclude``: push-map indices (channel, row, col) that are never candidates, e.g. pushes that were just tried on
     this very scene and moved nothing (``epg.policy.episodes.futile_after``)."""
@@ -55,8 +110,9 @@ def push_candidates(height: np.ndarray, target_mask: np.ndarray, space: ActionSp
     hit_area = cv2.dilate(occupied, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r_hit + 1,) * 2))
     for k in range(space.n_push):
         # hits[r, c] = any over the path's pixels t of hit_area[r + sr_t, c + sc_t]: a dilation by the path
-        out[k] = start_ok & cv2.dilate(hit_area, _path_kernel(float(space.push_index_to_angle(k)), n_steps),
-                                       borderType=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
+        theta = float(space.push_index_to_angle(k))
+        hits = cv2.dilate(hit_area, _path_kernel(theta, n_steps), borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        out[k] = start_ok & start.start_ok(height, space, theta) & hits.astype(bool)
     for k, r, c in exclude:
         out[k, r, c] = False
     return out

@@ -115,8 +115,58 @@ def evaluation_stage(row: Row, task: str) -> Stage:
                  comment=f"Table {'I' if task == 'goal' else 'II' if task == 'clearing' else 'III'}: {row.label}")
 
 
+GENERALISATION = "reports/evaluate/generalisation"
+HELD_OUT_SETS = {"household": "data/objects/household", "everyday": "data/objects/everyday/test"}
+"""The object sets no net was trained on (``pipeline.objects``): the goal task on each, beside Table I's test
+split."""
+
+
+def generalisation_stages(row: Row) -> list[Stage]:
+    """The held-out families and the generated constrained spaces (``epg.sim.everyday``, ``epg.sim.layouts``):
+    the object sets and the kept layouts, then ``row``'s goal task on each object set (its first mask source
+    only) and its layouts task. Results under ``reports/evaluate/generalisation/<name>``."""
+    objects = Stage("objects", "pipeline.objects", ("--out", "data/objects", "--reports", "reports/objects"),
+                    ("sim", "evaluate.everyday_per_kind", "evaluate.seed"), outs=("data/objects",),
+                    reports=("reports/objects/objects.json", "reports/objects/pictures"),
+                    comment="object sets the nets never saw: pybullet_data's household meshes, generated shapes")
+    layouts = Stage("layouts", "pipeline.layouts", ("--reports", "reports/layouts"),
+                    ("sim", "evaluate.layouts_per_kind", "evaluate.layout_tries"),
+                    reports=("reports/layouts/layouts.json", "reports/layouts/pictures"),
+                    comment="generated constrained spaces that pass the eight cases' check")
+    out = [objects, layouts]
+    for name, folder in HELD_OUT_SETS.items():
+        base = evaluation_stage(row, "goal")
+        dest = f"{GENERALISATION}/{name}"
+        params = tuple(p for p in base.params if p not in ("evaluate.objects", "evaluate.masks"))
+        out.append(dataclasses.replace(
+            base, name=f"evaluate_goal_{name}", args=(*base.args[:-2], "--objects", folder, "--no-mask-variants",
+                                                      "--out", dest),
+            params=(*params, "evaluate.masks"), data=(*base.data, "data/objects"),
+            reports=(f"{dest}/results.json", f"{dest}/table.csv", f"{dest}/pictures"),
+            metrics=(f"{dest}/metrics.json",), comment=f"generalisation: {row.label} on the {name} objects"))
+    base = evaluation_stage(row, "constrained")
+    dest = f"{GENERALISATION}/layouts"
+    out.append(dataclasses.replace(
+        base, name="evaluate_layouts",
+        args=(*(a if a != "constrained" else "layouts" for a in base.args[:-2]), "--layouts",
+              "reports/layouts/layouts.json", "--out", dest),
+        params=tuple(p for p in base.params if p not in ("evaluate.constrained_cases",
+                                                         "evaluate.constrained_iterations")),
+        data=(*base.data, "reports/layouts/layouts.json"),
+        reports=(f"{dest}/results.json", f"{dest}/table.csv", f"{dest}/pictures"), metrics=(f"{dest}/metrics.json",),
+        imports=(*base.imports, "epg.sim.layouts"),
+        comment=f"generalisation: {row.label} on generated constrained spaces"))
+    return out
+
+
+def generalisation_results() -> list[str]:
+    """The generalisation stages' results, which the report reads."""
+    return [f"{GENERALISATION}/{name}/results.json" for name in (*HELD_OUT_SETS, "layouts")]
+
+
 def report_stage(rows: dict[str, Row], training: list[Stage]) -> Stage:
     results = [f"{results_dir(r, t)}/results.json" for r in rows.values() for t in r.tasks]
+    results += generalisation_results()
     metrics = [m for s in training for m in s.metrics]
     return Stage("report", "pipeline.report", ("--reports", "reports"), (),
                  data=tuple(results + metrics), reports=("reports/README.md", "reports/figures"),
@@ -145,7 +195,8 @@ def stages() -> list[Stage]:
     main_row()  # exactly one main row: its evaluations keep the names evaluate_<task>
     ordered = sorted(rows.values(), key=lambda r: not r.main)  # the main row's (EPG's) evaluations first
     evals = [evaluation_stage(r, t) for r in ordered for t in ("goal", "clearing", "constrained") if t in r.tasks]
-    return training + evals + [report_stage(rows, training)] + studied + [study_report_stage(studied, training)]
+    return (training + evals + generalisation_stages(main_row()) + [report_stage(rows, training)] + studied
+            + [study_report_stage(studied, training)])
 
 
 def code_deps(stage: Stage) -> list[str]:

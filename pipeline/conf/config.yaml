@@ -184,6 +184,9 @@ evaluate:                  # the paper's simulated tasks (Tables I-III) with the
   clearing_actions_per_object: 3
   constrained_cases: [1, 2, 3, 4, 5, 6, 7, 8]
   constrained_iterations: 10
+  everyday_per_kind: 10    # pipeline.objects: every fifth of each kind is a test object
+  layouts_per_kind: 8
+  layout_tries: 40
   pictures: 4
   workers: 0               # 0 = all cores; the results do not depend on it
   seed: 0

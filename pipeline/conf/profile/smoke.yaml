@@ -41,4 +41,7 @@ evaluate:
   targets_per_seed: 5    # one round of 5 objects
   constrained_cases: [1, 4]
   constrained_iterations: 1
+  everyday_per_kind: 5    # one test object per kind
+  layouts_per_kind: 1
+  layout_tries: 10
   pictures: 1
