@@ -2109,6 +2109,7 @@ stages:
       - epg/methods/epg.py
       - epg/methods/spec.py
       - epg/report/evaluation.py
+      - epg/report/generalisation.py
       - epg/report/training_notes.py
       - epg/tracking.py
       - pipeline/common.py

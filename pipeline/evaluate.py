@@ -275,6 +275,7 @@ def _log_runs(task: str, summary: dict, settings: dict, params: dict) -> None:
         for key, v in by.items():
             tags = {"profile": settings["profile"], "task": task, "method": settings["method"], "config": config,
                     "masks": c["masks"], "max_pushes": str(c["max_pushes"]),
+                    "object_set": str(settings["evaluate"]["objects"]),  # test, or a held-out folder
                     ("case" if task in ARRANGED else "objects"): key}
             with tracked(f"evaluate_{task}", settings, True, tags):
                 mlflow.set_tag("mlflow.runName", f"evaluate_{task}:{config}:{key}")

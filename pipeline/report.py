@@ -20,6 +20,14 @@ from epg.report.evaluation import (
     table_two,
     table_two_counts,
 )
+from epg.report.generalisation import (
+    GENERALISATION,
+    HELD_OUT_SETS,
+    heldout_gain_table,
+    heldout_table,
+    layouts_kept_line,
+    layouts_table,
+)
 from epg.report.training_notes import budget
 from pipeline.common import stage_parser
 from pipeline.outputs import read_json
@@ -117,6 +125,10 @@ def main(argv: list[str] | None = None) -> None:
     walls.update({f"evaluate_{t}": ev[t]["wall_s"] for t in ev})
     walls.update({f"{s} (training)": row_metrics[s].get("train_wall_s") for s in row_stages if row_metrics[s]})
     walls.update({f"evaluate {m} {t}": by[t]["wall_s"] for m, by in rows.items() for t in by})
+    gen = _generalisation_results(reports)
+    walls.update({f"evaluate {main.name} {name}": doc["wall_s"] for name, doc in gen.items() if name != "kept"})
+    if "kept" in gen:
+        walls["layouts"] = gen["kept"].get("wall_s")
     sm = stage_metrics
     # {reports folder: metrics} of every training stage, the main row's too (rows' notes and PushNet checks)
     every_metrics = {**row_metrics, **{metrics_folder(stage_named(s)): m for s, m in stage_metrics.items()}}
@@ -216,6 +228,7 @@ def main(argv: list[str] | None = None) -> None:
         "",
         table_three(_merged(ev, rows, "constrained"), list(es_con["constrained_cases"]), registry, failed),
         "",
+        *_generalisation(reports, ev, main, counts),
         "## Episodes",
         "",
         "Left: the scene with the target in red and the numbered pushes; right: after them, with the grasp "
@@ -239,6 +252,52 @@ def main(argv: list[str] | None = None) -> None:
     ]
     (reports / "README.md").write_text("\n".join(md) + "\n")
     print(f"[report] wrote {reports / 'README.md'}")
+
+
+def _generalisation_results(reports: Path) -> dict:
+    """The generalisation stages' results that exist: {set or "layouts": results.json, "kept": layouts.json}."""
+    out = {}
+    for name in (*HELD_OUT_SETS, "layouts"):
+        f = reports / Path(GENERALISATION).relative_to("reports") / name / "results.json"
+        if f.exists():
+            out[name] = _load(f)
+    if (f := reports / "layouts" / "layouts.json").exists():
+        out["kept"] = _load(f)
+    return out
+
+
+def _generalisation(reports: Path, ev: dict, main, counts: list[int]) -> list[str]:
+    """The report's generalisation section: held-out object families and generated constrained spaces."""
+    gen = _generalisation_results(reports)
+    md = ["## Generalisation: object families and constrained spaces the nets never saw", ""]
+    sets = {"test": ev["goal"], **{n: gen[n] for n in HELD_OUT_SETS if n in gen}}
+    if len(sets) > 1:
+        md += [f"{main.label} on the goal task of Table I (same object counts, rounds and rule; "
+               f"{ev['goal']['settings']['evaluate']['masks'][0]} masks) with other objects: the training library is "
+               "pybullet_data's procedural `random_urdfs` plus boxes, cylinders and prisms; the *household* set is "
+               "the everyday meshes pybullet_data also ships (mug, LEGO brick, duck, teddy, domino, bunny, torus, "
+               "football, tray), the *everyday* set generated bottles, mugs with handles, L- and T-shapes, plates "
+               "and flat tools (`epg/sim/everyday.py`; its test objects). Neither set is in the grasp store or the "
+               "bandit's scenes. Pictures of one pile of each: `reports/objects/pictures/`.", "",
+               heldout_table(sets, main.name, counts), "",
+               "Push gain on each set, pooled over the object counts (the same targets with and without pushes):",
+               "", heldout_gain_table(sets, counts), ""]
+    else:
+        md += ["(held-out object sets not evaluated in this run: `dvc repro evaluate_goal_household "
+               "evaluate_goal_everyday`)", ""]
+    if "layouts" in gen and "kept" in gen:
+        md += ["Generated constrained spaces (`epg/sim/layouts.py`): a target walled in a grid, a corner, a corridor, "
+               "by taller blocks or by cylinders, of random sizes and gaps; each kept only when simulation shows "
+               "that no direct grasp on it succeeds (every mask pixel x 18 orientations) and some push makes one "
+               "succeed, the check the eight cases pass. Kept / tried per kind: "
+               + layouts_kept_line(gen["kept"]) + ". One try per layout; the eight cases have "
+               f"{ev['constrained']['settings']['evaluate']['constrained_iterations']} layout seeds each.", "",
+               layouts_table(ev["constrained"], gen["layouts"], (main.name, f"{main.name}_no_push")), "",
+               " ".join(f"![{p.stem}](layouts/pictures/{p.name})"
+                        for p in sorted((reports / "layouts" / "pictures").glob("*.png"))), ""]
+    else:
+        md += ["(generated constrained spaces not evaluated in this run: `dvc repro evaluate_layouts`)", ""]
+    return md
 
 
 def _training_notes(registry: dict, metrics: dict) -> str:

@@ -25,7 +25,8 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path, python):
         "push": {"steps": 3, "epsilon_decay_steps": 2, "min_objects": 3, "max_objects": 4, "eval_targets": 1,
                  "eval_objects": [4], "batch_size": 2, "critic_batch_size": 2, "workers": 1},
         "evaluate": {"object_counts": [4], "seeds": 1, "targets_per_seed": 4, "constrained_cases": [1],
-                     "constrained_iterations": 1, "pictures": 1, "workers": 1},
+                     "constrained_iterations": 1, "pictures": 1, "workers": 1, "everyday_per_kind": 5,
+                     "layouts_per_kind": 1, "layout_tries": 6},
         "baselines": {"steps": 6, "grasp_fraction": 0.5, "push_fraction": 0.34, "alternate_every": 1,
                       "min_objects": 3, "max_objects": 4, "mixed_push_steps": 2, "warm_start_steps": 3,
                       "gate_targets": 3, "gate_min_objects": 3, "gate_max_objects": 4},
@@ -53,6 +54,15 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path, python):
             f"criticnet={tmp_path / 'cf.pt'}", "--net", f"pushnet={tmp_path / 'p.pt'}", "--out",
             str(reports / "evaluate" / task))
     _other_rows(run, python, tmp_path, pfile, store, reports)
+    nets = ("--net", f"graspnet={tmp_path / 'g.pt'}", "--net", f"criticnet={tmp_path / 'cf.pt'}", "--net",
+            f"pushnet={tmp_path / 'p.pt'}")
+    run("pipeline.objects", "--out", str(tmp_path / "objects"), "--reports", str(reports / "objects"))
+    run("pipeline.layouts", "--reports", str(reports / "layouts"))
+    for name, folder in (("household", "household"), ("everyday", "everyday/test")):
+        run("pipeline.evaluate", "--task", "goal", *nets, "--objects", str(tmp_path / "objects" / folder),
+            "--no-mask-variants", "--out", str(reports / "evaluate/generalisation" / name))
+    run("pipeline.evaluate", "--task", "layouts", *nets, "--layouts", str(reports / "layouts/layouts.json"), "--out",
+        str(reports / "evaluate/generalisation/layouts"))
     run("pipeline.report", "--reports", str(reports))
 
     # push.max = 0 (never push): the stage still writes its outputs, trains nothing, and only "none" is compared
@@ -99,7 +109,18 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path, python):
         assert m["episodes_per_s"] * m["wall_s"] == pytest.approx(episodes), task
     constrained = json.loads((reports / "evaluate/constrained/metrics.json").read_text())
     assert constrained["epg_no_push"]["total"] == 0  # nothing is grasped there without a push
+    household = json.loads((reports / "evaluate/generalisation/household/results.json").read_text())
+    assert set(household["summary"]) == {"epg", "epg_no_push"}  # no mask-source rows
+    assert household["settings"]["evaluate"]["objects"] == str(tmp_path / "objects" / "household")
+    kept = json.loads((reports / "layouts/layouts.json").read_text())["kept"]
+    layouts = json.loads((reports / "evaluate/generalisation/layouts/results.json").read_text())
+    assert sorted(layouts["summary"]["epg"]) == sorted({k["kind"] for k in kept})
+    assert layouts["summary"]["epg_no_push"] and all(  # nothing is grasped there without a push
+        v["successes"] == 0 for v in layouts["summary"]["epg_no_push"].values())
     report = (reports / "README.md").read_text()
+    for heading in ("## Generalisation", "household meshes (held-out family)", "generated everyday shapes",
+                    "generated: grid"):
+        assert heading in report, heading
     for heading in ("Table I", "Table II", "Table III", "Push gain", "paper: Wang et al. 2022", "ours: EPG",
                     "ours: Xu et al. 2021", "ours: Wang (grasp) + EPG (push)", "ours: Wang (push) + EPG (grasp)",
                     "ours: EPG, non-equivariant twins", "**Wang et al. 2022**"):

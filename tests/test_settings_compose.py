@@ -115,7 +115,8 @@ GOAL_ROWS = {f"evaluate_goal_{m}" for m in ("xu2021", "wang2022", "wang_grasp_ep
                                            "epg_non_equi")}
 CLEARING = {"evaluate_clearing", "evaluate_clearing_xu2021", "evaluate_clearing_wang2022"}
 CONSTRAINED = {"evaluate_constrained", "evaluate_constrained_xu2021", "evaluate_constrained_wang2022"}
-EVALUATE = {"evaluate_goal"} | GOAL_ROWS | CLEARING | CONSTRAINED
+GENERALISATION = {"evaluate_goal_household", "evaluate_goal_everyday", "evaluate_layouts"}  # EPG on unseen objects
+EVALUATE = {"evaluate_goal"} | GOAL_ROWS | CLEARING | CONSTRAINED | GENERALISATION
 BASELINES = {"train_baseline_xu2021", "train_baseline_wang2022"}
 TWINS = {"train_grasp_twin", "train_critic_twin", "train_push_twin"}
 BANDITS = {"train_push", "train_push_twin", "train_push_wang_grasp"}
@@ -137,7 +138,7 @@ KEY_RERUNS = [(("train_critic", "lr"), {"train_critic", "train_critic_twin"}),
               (("model", "equivariant"), {"train_grasp", "train_critic"} | TWINS
                | BANDITS | STUDY),
               (("sim", "image_size"), {"collect", "train_grasp", "train_critic"} | TWINS
-               | BANDITS | BASELINES | EVALUATE | STUDY),
+               | BANDITS | BASELINES | EVALUATE | STUDY | {"objects", "layouts"}),
               (("push", "max"), BANDITS | EVALUATE),
               (("push", "tau"), EVALUATE),
               (("push", "twin_rotations"), BANDITS),
@@ -145,6 +146,8 @@ KEY_RERUNS = [(("train_critic", "lr"), {"train_critic", "train_critic_twin"}),
               (("train_critic", "crop_px"), {"train_critic", "train_critic_twin"}),
               (("evaluate", "constrained_iterations"), CONSTRAINED),
               (("evaluate", "clearing_max_failures"), CLEARING),
+              (("evaluate", "everyday_per_kind"), {"objects"}),
+              (("evaluate", "layouts_per_kind"), {"layouts"}),
               (("baselines", "steps"), BASELINES),
               (("baselines", "mixed_push_steps"), {"train_push_wang_grasp"}),
               # the rows that grasp with a baseline's Q read its threshold from the

@@ -28,6 +28,7 @@ from epg.sim.objects import ObjectSpec
 KINDS = ("grid", "corner", "corridor", "taller", "round")
 PUSH_DIRECTIONS = 8  # candidate push directions of the check, 45 degrees apart
 PUSH_START_BEHIND_M = 0.02  # a candidate push starts this far behind the last object on its line
+MIN_TARGET_M2 = 4e-4  # the target must show at least this much of its top (its smallest is 34 x 34 mm)
 
 
 @dataclass(frozen=True)
@@ -158,7 +159,8 @@ def check_layout(sim, layout: Layout, stride: int = 1) -> dict:
     the target on the table with some grasp on it succeeding (``freeing_push``; None if none does).
     ``kept``: no direct grasp succeeds and a freeing push exists."""
     sim.load_layout(layout.placements)
-    on_table = sim.outside_workspace() == [] and (sim.observe().label == 1).sum() > 50
+    visible_m2 = (sim.observe().label == 1).sum() * sim.space.pixel_size_m ** 2
+    on_table = sim.outside_workspace() == [] and visible_m2 >= MIN_TARGET_M2
     direct = direct_grasp_successes(sim, stride=stride, limit=1) if on_table else -1
     freeing, tried = None, 0
     if on_table and direct == 0:

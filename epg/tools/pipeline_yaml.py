@@ -22,6 +22,7 @@ from pathlib import Path
 
 from epg.methods import FAMILIES, Keys, Row, Stage, all_rows, all_stages, family_of, find, main_row, results_dir
 from epg.methods.epg import STUDY_NETS, study_stages
+from epg.report.generalisation import GENERALISATION, HELD_OUT_SETS
 from epg.tools.closure import ROOT, import_closure
 
 HEADER = """\
@@ -113,12 +114,6 @@ def evaluation_stage(row: Row, task: str) -> Stage:
                  reports=(f"{out}/results.json", f"{out}/table.csv", f"{out}/pictures"),
                  metrics=(f"{out}/metrics.json",), imports=tuple(dict.fromkeys(imports)),
                  comment=f"Table {'I' if task == 'goal' else 'II' if task == 'clearing' else 'III'}: {row.label}")
-
-
-GENERALISATION = "reports/evaluate/generalisation"
-HELD_OUT_SETS = {"household": "data/objects/household", "everyday": "data/objects/everyday/test"}
-"""The object sets no net was trained on (``pipeline.objects``): the goal task on each, beside Table I's test
-split."""
 
 
 def generalisation_stages(row: Row) -> list[Stage]:

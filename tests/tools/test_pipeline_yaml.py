@@ -34,7 +34,8 @@ def test_closure_follows_imports_inside_functions_and_through_packages():
 def test_epg_stages_do_not_depend_on_baseline_code():
     stages = _stages(pipeline_yaml.dvc_yaml())
     for name in ("collect", "train_grasp", "train_critic", "train_push", "evaluate_goal", "evaluate_clearing",
-                 "evaluate_constrained", "train_grasp_twin", "evaluate_goal_epg_non_equi"):
+                 "evaluate_constrained", "train_grasp_twin", "evaluate_goal_epg_non_equi", "objects", "layouts",
+                 "evaluate_goal_household", "evaluate_goal_everyday", "evaluate_layouts"):
         assert not [d for d in stages[name]["deps"] if d.startswith("epg/baselines") or "methods/baselines" in d], name
     assert "epg/baselines/factory.py" in stages["evaluate_goal_xu2021"]["deps"]
     assert "epg/methods/baselines.py" in stages["evaluate_goal_xu2021"]["deps"]
