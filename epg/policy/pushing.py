@@ -29,6 +29,7 @@ from epg.sim.footprint import Footprints
 
 PUSH_HEIGHT_M = 0.012  # sim.push_height_m's default: the fingertips' height during a push
 START_MARGIN_M = 0.005  # height-map pixels sample an object's top; the simulator tests the exact shapes
+FINGER_MARGIN_M = 0.003  # the closed fingers' footprint grows by this, rounded to pixels (see ``_max_under``)
 PALM_MARGIN_M = 0.012  # the palm's: with 5 mm, 2 of 94 chosen or tall-side pushes were still refused (objects
 # 51-57 mm high in the height map under a palm 62 mm up: mesh peaks between pixels, Bullet's collision margins)
 
@@ -48,7 +49,8 @@ class StartCheck:
         fp = _footprints(self.gripper, space.pixel_size_m)
         yaw = theta + np.pi / 2  # the simulator's: closing axis across the motion
         h = height.astype(np.float32)
-        closed = _max_under(h, fp.closed, yaw, space.pixel_size_m, grow_px=1)
+        grow = int(round(FINGER_MARGIN_M / space.pixel_size_m))  # 1 pixel at 128 px, 0 at 64 px and coarser
+        closed = _max_under(h, fp.closed, yaw, space.pixel_size_m, grow_px=grow)
         palm = _max_under(h, fp.palm, yaw, space.pixel_size_m)
         return ((closed <= self.push_height_m - START_MARGIN_M / 2)
                 & (palm <= self.push_height_m + self.gripper.finger_length_m - PALM_MARGIN_M))
@@ -62,8 +64,8 @@ def _footprints(gripper: GripperGeometry, pixel_size_m: float) -> Footprints:
 def _max_under(height: np.ndarray, points: np.ndarray, yaw: float, px: float, grow_px: int = 0) -> np.ndarray:
     """At every pixel, the max of ``height`` over the gripper-frame ``points`` placed there at ``yaw`` (the
     image's outside counts as table), as ``epg.sim.footprint.sample_max`` samples one pose; ``grow_px`` widens
-    the footprint by that many pixels all round (the closed fingers: an object's edge within a pixel of them
-    touched a finger, 2 of 30 tall-side pushes in a 25-object pile, measured)."""
+    the footprint by that many pixels all round (the closed fingers, by ``FINGER_MARGIN_M``: at 128 px an object's
+    edge within a pixel of them touched a finger, 2 of 30 tall-side pushes in a 25-object pile, measured)."""
     c, s = np.cos(yaw), np.sin(yaw)
     dr = np.rint(-(s * points[:, 0] + c * points[:, 1]) / px).astype(int)  # rows run against +y
     dc = np.rint((c * points[:, 0] - s * points[:, 1]) / px).astype(int)

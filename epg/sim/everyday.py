@@ -94,11 +94,15 @@ def shape(kind: str, rng: np.random.Generator) -> list[Part]:
         bar = Part("box", (a, w, hz), (0, 0, 0))
         stem_x = -a + w if kind == "l_shape" else 0.0
         return [bar, Part("box", (w, b, hz), (stem_x, w + b, 0))]
-    if kind == "plate":  # a flat disc or a flat rectangle, 4-8 mm thick
-        hz = u(0.002, 0.004)
+    if kind == "plate":  # a flat disc or a flat rectangle, 8-12 mm thick once scaled: its thickness is set against
+        # its width, which the scaling rule brings to 5 cm (first version: 4-8 mm at natural size, 2.5-5 mm once
+        # scaled, at or under the 4 mm the grasp check reads as empty table: 8 of 185 held-out targets)
         if rng.random() < 0.5:
-            return [Part("cylinder", (u(0.04, 0.07), hz), (0, 0, 0))]
-        return [Part("box", (u(0.04, 0.07), u(0.025, 0.05), hz), (0, 0, 0))]
+            r = u(0.04, 0.07)
+            return [Part("cylinder", (r, r * u(0.16, 0.24)), (0, 0, 0))]
+        hx = u(0.04, 0.07)
+        hy = hx * u(0.55, 0.9)  # at least half the length: the width, not the length, sets the scale
+        return [Part("box", (hx, hy, hy * u(0.16, 0.24)), (0, 0, 0))]
     if kind == "tool":  # a long thin handle and a flat, wider head (a spatula, a brush)
         hl, hr = u(0.05, 0.08), u(0.006, 0.01)
         head = (u(0.02, 0.035), u(0.015, 0.03), u(0.003, 0.008))

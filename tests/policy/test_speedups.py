@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from epg.action_space import ActionSpace
-from epg.policy.pushing import push_candidates
+from epg.policy.pushing import StartCheck, push_candidates
 
 
 def _reference_candidates(height, target_mask, space, push_distance_m, clearance_m=0.014, reach_m=0.12):
@@ -32,7 +32,9 @@ def _reference_candidates(height, target_mask, space, push_distance_m, clearance
             r0, r1, c0, c1 = max(0, -sr), min(size, size - sr), max(0, -sc), min(size, size - sc)
             shifted[r0:r1, c0:c1] = hit[r0 + sr:r1 + sr, c0 + sc:c1 + sc]
             hits |= shifted
-        out[k] = near & ~blocked & hits
+        # where the gripper fits at the start: StartCheck's own rule (tested against the simulator in
+        # tests/policy/test_push_candidates.py); this test is about the shifts and dilations around it
+        out[k] = near & ~blocked & hits & StartCheck().start_ok(height, space, th)
     return out
 
 

@@ -44,6 +44,18 @@ def test_every_object_gets_the_library_size(tmp_path, folder):
         assert np.isclose(ext[1], TARGET_MIDDLE_EXTENT_M) or np.isclose(ext[2], MAX_EXTENT_M), (s.name, ext)
 
 
+def test_every_generated_object_is_thicker_than_what_the_grasp_check_reads_as_table(tmp_path):
+    """Once scaled, the thinnest side is at least 6 mm: the grasp check reads heights under 4 mm
+    (``TABLE_HEIGHT_M``) as empty table (the first plates were 2.5-5 mm thick)."""
+    from epg.action_space import TABLE_HEIGHT_M
+
+    write_everyday(tmp_path, per_kind=10)
+    for split in ("train", "test"):
+        for s in folder_objects(str(tmp_path / split)):
+            thin = np.ptp(mesh_vertices(s.path.replace(".urdf", ".obj")), axis=0).min() * s.scale
+            assert thin >= 0.006 > TABLE_HEIGHT_M, (s.name, thin)
+
+
 def test_a_mugs_handle_is_open_in_the_simulator(sim, tmp_path):
     """The collision is the union of the parts, not a convex hull: a ray through the gap between handle and
     body passes, one through the body is stopped."""
