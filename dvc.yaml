@@ -1910,9 +1910,9 @@ stages:
       - evaluate.object_counts
       - evaluate.seeds
       - evaluate.targets_per_seed
+      - evaluate.masks
       - evaluate.pictures
       - evaluate.seed
-      - evaluate.masks
     outs:
       - reports/evaluate/generalisation/household/results.json:
           cache: false
@@ -1987,9 +1987,9 @@ stages:
       - evaluate.object_counts
       - evaluate.seeds
       - evaluate.targets_per_seed
+      - evaluate.masks
       - evaluate.pictures
       - evaluate.seed
-      - evaluate.masks
     outs:
       - reports/evaluate/generalisation/everyday/results.json:
           cache: false

@@ -228,7 +228,7 @@ def main(argv: list[str] | None = None) -> None:
         "",
         table_three(_merged(ev, rows, "constrained"), list(es_con["constrained_cases"]), registry, failed),
         "",
-        *_generalisation(reports, ev, main, counts),
+        *_generalisation(reports, gen, ev, main, counts),
         "## Episodes",
         "",
         "Left: the scene with the target in red and the numbered pushes; right: after them, with the grasp "
@@ -266,9 +266,9 @@ def _generalisation_results(reports: Path) -> dict:
     return out
 
 
-def _generalisation(reports: Path, ev: dict, main, counts: list[int]) -> list[str]:
-    """The report's generalisation section: held-out object families and generated constrained spaces."""
-    gen = _generalisation_results(reports)
+def _generalisation(reports: Path, gen: dict, ev: dict, main, counts: list[int]) -> list[str]:
+    """The report's generalisation section (``gen``: ``_generalisation_results``): held-out object families and
+    generated constrained spaces."""
     md = ["## Generalisation: object families and constrained spaces the nets never saw", ""]
     sets = {"test": ev["goal"], **{n: gen[n] for n in HELD_OUT_SETS if n in gen}}
     if len(sets) > 1:

@@ -132,11 +132,11 @@ def generalisation_stages(row: Row) -> list[Stage]:
     for name, folder in HELD_OUT_SETS.items():
         base = evaluation_stage(row, "goal")
         dest = f"{GENERALISATION}/{name}"
-        params = tuple(p for p in base.params if p not in ("evaluate.objects", "evaluate.masks"))
+        params = tuple(p for p in base.params if p != "evaluate.objects")  # the folder comes with --objects
         out.append(dataclasses.replace(
             base, name=f"evaluate_goal_{name}", args=(*base.args[:-2], "--objects", folder, "--no-mask-variants",
                                                       "--out", dest),
-            params=(*params, "evaluate.masks"), data=(*base.data, "data/objects"),
+            params=params, data=(*base.data, "data/objects"),
             reports=(f"{dest}/results.json", f"{dest}/table.csv", f"{dest}/pictures"),
             metrics=(f"{dest}/metrics.json",), comment=f"generalisation: {row.label} on the {name} objects"))
     base = evaluation_stage(row, "constrained")

@@ -13,22 +13,29 @@ from epg.sim.footprint import sample_max
 from epg.sim.layouts import generated_layout
 
 
+def _refused(sim, obs, pushes) -> list[int]:
+    """Indices of the pushes (x, y, theta) the simulator refuses, each tried from the same state."""
+    state = sim.save_state()
+    refused = []
+    try:
+        for i, (x, y, th) in enumerate(pushes):
+            if sim.push(float(x), float(y), float(th), obs=obs).blocked:
+                refused.append(i)
+            sim.restore_state(state)
+    finally:
+        sim.release_state(state)
+    return refused
+
+
 def _blocked_share(sim, rng, tries: int) -> tuple[int, int]:
     obs = sim.observe()
     space = sim.space
     cands = push_candidates(obs.height_m, obs.label == 1, space, sim.s.push_distance_m)
     idx = np.argwhere(cands)
     assert len(idx), "no candidate push on this scene"
-    state = sim.save_state()
-    blocked = 0
-    try:
-        for k, r, c in idx[rng.choice(len(idx), size=min(tries, len(idx)), replace=False)]:
-            x, y, th = space.push_index_to_pose(int(k), int(r), int(c))
-            blocked += sim.push(float(x), float(y), float(th), obs=obs).blocked
-            sim.restore_state(state)
-    finally:
-        sim.release_state(state)
-    return blocked, min(tries, len(idx))
+    chosen = idx[rng.choice(len(idx), size=min(tries, len(idx)), replace=False)]
+    pushes = [space.push_index_to_pose(int(k), int(r), int(c)) for k, r, c in chosen]
+    return len(_refused(sim, obs, pushes)), len(pushes)
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -56,13 +63,5 @@ def test_no_candidate_push_is_refused_in_a_dense_pile(sim):
     worst.sort(reverse=True)
     # objects as high as the palm's underside (62 mm up during a push): the test would not test without them
     assert obs.height_m.max() > 0.062, f"the pile's tallest point is {obs.height_m.max():.3f} m"
-    state = sim.save_state()
-    refused = []
-    try:
-        for top, x, y, th in worst[:30]:
-            if sim.push(x, y, th, obs=obs).blocked:
-                refused.append(round(top * 1000))
-            sim.restore_state(state)
-    finally:
-        sim.release_state(state)
+    refused = [round(worst[i][0] * 1000) for i in _refused(sim, obs, [w[1:] for w in worst[:30]])]
     assert not refused, f"{len(refused)} of 30 candidate pushes refused (palm-region heights, mm: {refused})"
