@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> None:
     try:
         bar = tqdm(total=len(KINDS) * es.layouts_per_kind, unit="layout", desc="layouts", dynamic_ncols=True)
         for kind in KINDS:
-            tally = {"tried": 0, "kept": 0, "off_table": 0, "direct_grasp": 0, "no_freeing_push": 0}
+            tally = {"tried": 0, "kept": 0, "unsettled": 0, "off_table": 0, "direct_grasp": 0, "no_freeing_push": 0}
             for seed in range(es.layout_tries):
                 if tally["kept"] == es.layouts_per_kind:
                     break
@@ -56,8 +56,8 @@ def main(argv: list[str] | None = None) -> None:
                         save_png(reports / "pictures" / f"{kind}.png",
                                  render_scene(sim.observe().height_m, None, 4))
                 else:
-                    why = ("off_table" if not r["on_table"] else "direct_grasp" if r["direct"] else
-                           "no_freeing_push")
+                    why = ("unsettled" if not r["settled"] else "off_table" if not r["on_table"] else
+                           "direct_grasp" if r["direct"] else "no_freeing_push")
                     tally[why] += 1
             per_kind[kind] = tally
         bar.close()

@@ -4,12 +4,15 @@ Candidate pushes (a departure from the paper, which does not say how it restrict
 actions): the start pixel lies on free table (no object within the closed fingers' half-width, so the fingers can
 get down to push height), the gripper fits there (nothing under the closed fingers above push height, nothing
 under the palm as high as the palm's underside: ``StartCheck``), it is within ``reach_m`` of the target's centre,
-and the 10 cm path from it hits an object (a push through empty space cannot help). The same candidates serve
+and the 10 cm path from it hits an object (a push through empty space cannot help); and it cannot carry the target
+out of the workspace (``_keeps_target_in``). The same candidates serve
 PushNet, the random-push baseline and exploration, so the comparisons between them are fair.
 
 Before the gripper check, 25-32 % of the pushes EPG chose in 15- and 25-object piles were refused by the simulator
 (``PushResult.blocked``: an object 60-70 mm tall under the palm, whose underside is 62 mm up during a push), and
-every push it chose next to blocks 7-10 cm tall was (measured, 2026-12-18).
+every push it chose next to blocks 7-10 cm tall was (measured, 2026-12-18). Before the edge rule, 11 of the 13
+targets EPG lost in Table I's run were pushed out of the workspace (replayed, 2026-12-18): targets start up to
+2 cm from its edge, and a push toward the edge carries them out of view.
 """
 
 from __future__ import annotations
@@ -32,6 +35,8 @@ START_MARGIN_M = 0.005  # height-map pixels sample an object's top; the simulato
 FINGER_MARGIN_M = 0.003  # the closed fingers' footprint grows by this, rounded to pixels (see ``_max_under``)
 PALM_MARGIN_M = 0.012  # the palm's: with 5 mm, 2 of 94 chosen or tall-side pushes were still refused (objects
 # 51-57 mm high in the height map under a palm 62 mm up: mesh peaks between pixels, Bullet's collision margins)
+KEEP_IN_MARGIN_M = 0.01  # the target's centre stays this far inside the workspace after a push (``_keeps_target_in``)
+CHAIN_M = 0.03  # how far beside or beyond the fingers' path a push may move the target (through a neighbour)
 
 
 @dataclass(frozen=True)
@@ -117,7 +122,36 @@ def push_candidates(height: np.ndarray, target_mask: np.ndarray, space: ActionSp
         out[k] = start_ok & start.start_ok(height, space, theta) & hits.astype(bool)
     for k, r, c in exclude:
         out[k, r, c] = False
+    out &= _keeps_target_in(rows, cols, space, push_distance_m)
     return out
+
+
+def _keeps_target_in(rows: np.ndarray, cols: np.ndarray, space: ActionSpace, push_distance_m: float) -> np.ndarray:
+    """(n_push, H, W) bool: False where a push could carry the target's centre (from the target's pixels ``rows``,
+    ``cols``) out of the workspace, which loses it. Conservative: a push in a direction that would take the centre
+    past ``KEEP_IN_MARGIN_M`` inside the edge, were the target carried the whole push distance, is ruled out from
+    every start that could move the target: the target (radius R: its farthest pixel from its centre) lies ahead of
+    the start within the push distance + R + ``CHAIN_M`` along the direction and within R + ``CHAIN_M`` beside it
+    (a neighbour in the path can carry it on). The other directions keep every start."""
+    n, px = space.image_size, space.pixel_size_m
+    xs = (cols + 0.5 - n / 2) * px  # metric offsets from the workspace's centre (``ActionSpace``'s pixel convention)
+    ys = (n / 2 - rows - 0.5) * px
+    xc, yc = float(xs.mean()), float(ys.mean())
+    radius = float(np.sqrt((xs - xc) ** 2 + (ys - yc) ** 2).max()) + px / 2
+    limit = space.workspace_m / 2 - KEEP_IN_MARGIN_M
+    grid = (np.arange(n) + 0.5 - n / 2) * px
+    dx = xc - grid[None, :]  # target centre minus start, per pixel (x along columns, y against rows)
+    dy = yc + grid[:, None]
+    keep = np.ones((space.n_push, n, n), bool)
+    for k in range(space.n_push):
+        theta = float(space.push_index_to_angle(k))
+        ux, uy = np.cos(theta), np.sin(theta)
+        if abs(xc + push_distance_m * ux) <= limit and abs(yc + push_distance_m * uy) <= limit:
+            continue
+        along = dx * ux + dy * uy
+        beside = np.abs(dx * uy - dy * ux)
+        keep[k] = ~((along >= -radius) & (along <= push_distance_m + radius + CHAIN_M) & (beside <= radius + CHAIN_M))
+    return keep
 
 
 @functools.lru_cache(maxsize=64)

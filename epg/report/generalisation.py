@@ -90,7 +90,8 @@ def layouts_kept_line(doc: dict) -> str:
     """How many generated layouts of each kind were tried and kept, and why the others were dropped."""
     parts = []
     for kind, t in doc["per_kind"].items():
-        why = ", ".join(f"{t[r]} {r.replace('_', ' ')}" for r in ("direct_grasp", "no_freeing_push", "off_table")
+        why = ", ".join(f"{t[r]} {r.replace('_', ' ')}" for r in ("direct_grasp", "no_freeing_push", "off_table",
+                                                                 "unsettled")
                         if t.get(r))
         parts.append(f"{kind} {t['kept']} of {t['tried']}" + (f" ({why})" if why else ""))
     return "; ".join(parts)

@@ -57,21 +57,30 @@ def _parts(kind: str, rng: np.random.Generator, s: float, hz: float, g) -> list[
     if kind == "grid":
         rows, cols = rng.integers(2, 4), rng.integers(2, 4)
         ti, tj = rng.integers(rows), rng.integers(cols)
+        # one gap between consecutive rows and one between consecutive columns (a gap drawn per block let two
+        # neighbours of one row overlap); neighbours no larger than the target, so cells 2s + gap apart never touch
+        ru = np.concatenate([[0.0], np.cumsum([2 * s + g() for _ in range(rows - 1)])])
+        cv = np.concatenate([[0.0], np.cumsum([2 * s + g() for _ in range(cols - 1)])])
         out = []
         for i in range(rows):
             for j in range(cols):
                 if (i, j) == (ti, tj):
                     continue
-                n = s * u(0.85, 1.1)
-                out.append(("box", (i - ti) * (2 * s + g()), (j - tj) * (2 * s + g()), 0.0, (n, n, hz * u(0.9, 1.15))))
+                n = s * u(0.85, 1.0)
+                out.append(("box", float(ru[i] - ru[ti]), float(cv[j] - cv[tj]), 0.0, (n, n, hz * u(0.9, 1.15))))
         return out
     if kind == "corner":
         w, length = u(0.012, 0.02), u(0.06, 0.1)
         gu, gv = g(), g()
-        out = [("box", -(s + gu + w), length / 2 - s - 0.01, 0.0, (w, length / 2, hz * u(0.9, 1.2))),
-               ("box", length / 2 - s - 0.01, -(s + gv + w), 0.0, (length / 2, w, hz * u(0.9, 1.2)))]
+        # the bar beside the target (u < 0) runs on past the other bar's outer face and closes the corner; the
+        # other bar starts 0.5 mm clear of its inner face (the two shared their corner square, and such
+        # interpenetrating boxes fly apart when the scene settles)
+        v0, v1 = -(s + gv + 2 * w), length - s - 0.01
+        u0, u1 = -(s + gu) + 0.0005, length - s - 0.01
+        out = [("box", -(s + gu + w), (v0 + v1) / 2, 0.0, (w, (v1 - v0) / 2, hz * u(0.9, 1.2))),
+               ("box", (u0 + u1) / 2, -(s + gv + w), 0.0, ((u1 - u0) / 2, w, hz * u(0.9, 1.2)))]
         for side in rng.permutation([(1, 0), (0, 1)])[: rng.integers(0, 3)]:
-            n = s * u(0.85, 1.1)
+            n = s * u(0.85, 1.0)
             d = s + g() + n
             out.append(("box", side[0] * d, side[1] * d, 0.0, (n, n, hz * u(0.9, 1.15))))
         return out
@@ -80,23 +89,32 @@ def _parts(kind: str, rng: np.random.Generator, s: float, hz: float, g) -> list[
         out = [("box", 0.0, sgn * (s + g() + w), 0.0, (half, w, hz * u(0.9, 1.2))) for sgn in (-1, 1)]
         for sgn in (-1, 1):
             if rng.random() < 0.8:
-                n = s * u(0.85, 1.1)
+                n = s * u(0.85, 1.0)  # within the walls' inner faces (s + gap)
                 out.append(("box", sgn * (s + u(0.002, 0.012) + n), 0.0, 0.0, (n, n, hz * u(0.9, 1.15))))
         return out
     if kind == "taller":
         out = []
         for a in np.arange(4) * np.pi / 2:
-            n = s * u(0.9, 1.2)
+            n = s * u(0.9, 1.1)  # with yaw within 0.05 rad, neighbouring blocks' corners stay apart
             d = s + u(0.004, 0.016) + n
-            out.append(("box", d * np.cos(a), d * np.sin(a), u(-0.1, 0.1), (n, n, u(0.035, 0.05))))
+            out.append(("box", d * np.cos(a), d * np.sin(a), u(-0.05, 0.05), (n, n, u(0.035, 0.05))))
         return out
     if kind == "round":
-        k = rng.integers(5, 8)
+        k_max = int(rng.integers(5, 8))
         r = u(0.014, 0.022)
-        d = s * np.sqrt(2) * u(0.85, 1.0) + r + g()
         a0 = u(0, 2 * np.pi)
-        return [("cylinder", d * np.cos(a0 + 2 * np.pi * i / k), d * np.sin(a0 + 2 * np.pi * i / k), 0.0,
-                 (r, 2 * hz * u(0.9, 1.3))) for i in range(k)]
+        gaps = [g() for _ in range(7)]
+        heights = [2 * hz * u(0.9, 1.3) for _ in range(7)]
+        # each cylinder a gap from the target's side in its direction: the square's support distance
+        # s (|cos a| + |sin a|) + r clears it; then as many as fit around without touching (they overlapped
+        # the target's corners and each other before)
+        for k in range(k_max, 2, -1):
+            a = a0 + 2 * np.pi * np.arange(k) / k
+            d = s * (np.abs(np.cos(a)) + np.abs(np.sin(a))) + r + np.array(gaps[:k])
+            xy = np.stack([d * np.cos(a), d * np.sin(a)], 1)
+            if (np.linalg.norm(xy - np.roll(xy, -1, 0), axis=1) >= 2 * r + 0.001).all():
+                break
+        return [("cylinder", float(x), float(y), 0.0, (r, heights[i])) for i, (x, y) in enumerate(xy)]
     raise ValueError(f"unknown layout kind {kind!r}; kinds: {KINDS}")
 
 
@@ -159,8 +177,9 @@ def check_layout(sim, layout: Layout, stride: int = 1) -> dict:
     the target on the table with some grasp on it succeeding (``freeing_push``; None if none does).
     ``kept``: no direct grasp succeeds and a freeing push exists."""
     sim.load_layout(layout.placements)
+    settled = bool(sim.last_settle_ok)  # a layout still moving after its settle is not the layout generated
     visible_m2 = (sim.observe().label == 1).sum() * sim.space.pixel_size_m ** 2
-    on_table = sim.outside_workspace() == [] and visible_m2 >= MIN_TARGET_M2
+    on_table = settled and sim.outside_workspace() == [] and visible_m2 >= MIN_TARGET_M2
     direct = direct_grasp_successes(sim, stride=stride, limit=1) if on_table else -1
     freeing, tried = None, 0
     if on_table and direct == 0:
@@ -177,6 +196,7 @@ def check_layout(sim, layout: Layout, stride: int = 1) -> dict:
                     break
         finally:
             sim.release_state(state)
-    return {"kind": layout.kind, "seed": layout.seed, "on_table": bool(on_table), "direct": int(direct),
+    return {"kind": layout.kind, "seed": layout.seed, "settled": settled, "on_table": bool(on_table),
+            "direct": int(direct),
             "pushes_tried": tried, "freeing_push": freeing,
             "kept": bool(on_table and direct == 0 and freeing is not None)}

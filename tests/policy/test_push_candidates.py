@@ -65,3 +65,35 @@ def test_no_candidate_push_is_refused_in_a_dense_pile(sim):
     assert obs.height_m.max() > 0.062, f"the pile's tallest point is {obs.height_m.max():.3f} m"
     refused = [round(worst[i][0] * 1000) for i in _refused(sim, obs, [w[1:] for w in worst[:30]])]
     assert not refused, f"{len(refused)} of 30 candidate pushes refused (palm-region heights, mm: {refused})"
+
+
+def test_no_candidate_push_carries_the_target_out_of_the_workspace(sim):
+    """A target 3 cm inside the workspace's edge with a block beside it on the inner side: before the candidates
+    knew the edge, pushes into the block toward the edge carried the target out of view (lost; 11 of EPG's 13
+    lost targets in Table I's committed run, replayed, went out that way)."""
+    from epg.sim.env import Placement
+    from epg.sim.objects import ObjectSpec
+
+    cx, cy = sim.space.center_xy
+    edge = sim.space.workspace_m / 2
+    box = ObjectSpec("block", "box", "test", (0.02, 0.02, 0.02))
+    sim.load_layout([Placement(box, cx, cy + edge - 0.03, 0.0), Placement(box, cx, cy + edge - 0.075, 0.0)])
+    target = next(k for k, (pos, _) in sim.object_poses().items() if pos[1] > cy + edge - 0.05)
+    obs = sim.observe()
+    space = sim.space
+    idx = np.argwhere(push_candidates(obs.height_m, obs.label == target, space, sim.s.push_distance_m))
+    assert len(idx), "no candidate push on this scene"
+    # the pushes most nearly toward the edge (+y), from behind the pair: those that could carry the target out
+    pushes = [space.push_index_to_pose(int(k), int(r), int(c)) for k, r, c in idx]
+    toward = sorted(pushes, key=lambda p: (-np.sin(p[2]), abs(p[0] - cx)))[:8]
+    state = sim.save_state()
+    out = []
+    try:
+        for x, y, th in toward:
+            sim.push(float(x), float(y), float(th), obs=obs)
+            if target in sim.outside_workspace():
+                out.append((round(float(x), 3), round(float(y), 3), round(float(np.degrees(th)))))
+            sim.restore_state(state)
+    finally:
+        sim.release_state(state)
+    assert not out, f"{len(out)} of {len(toward)} candidate pushes carry the target out (x, y, degrees): {out}"

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from epg.action_space import ActionSpace
-from epg.policy.pushing import StartCheck, push_candidates
+from epg.policy.pushing import StartCheck, _keeps_target_in, push_candidates
 
 
 def _reference_candidates(height, target_mask, space, push_distance_m, clearance_m=0.014, reach_m=0.12):
@@ -35,7 +35,8 @@ def _reference_candidates(height, target_mask, space, push_distance_m, clearance
         # where the gripper fits at the start: StartCheck's own rule (tested against the simulator in
         # tests/policy/test_push_candidates.py); this test is about the shifts and dilations around it
         out[k] = near & ~blocked & hits & StartCheck().start_ok(height, space, th)
-    return out
+    # and the edge rule (tested against the simulator there too)
+    return out & _keeps_target_in(rows, cols, space, push_distance_m)
 
 
 @pytest.mark.parametrize("seed", range(4))

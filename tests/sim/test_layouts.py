@@ -1,5 +1,6 @@
 """Generated constrained spaces: seeded, and kept only when the eight cases' check holds in simulation."""
 
+import numpy as np
 import pytest
 
 from epg.sim.constrained import direct_grasp_successes
@@ -20,6 +21,41 @@ def test_taller_layouts_wall_a_low_target_in_with_taller_blocks():
         pl = generated_layout("taller", seed).placements
         target_h = pl[0].spec.dims_m[2]
         assert all(q.spec.dims_m[2] > 2 * target_h for q in pl[1:])
+
+
+def _outline(pl, n: int = 48) -> np.ndarray:
+    """A placement's footprint as a convex polygon (a cylinder's circle as a 48-gon around it)."""
+    d = pl.spec.dims_m
+    if pl.spec.family == "box":
+        local = np.array([[-d[0], -d[1]], [d[0], -d[1]], [d[0], d[1]], [-d[0], d[1]]])
+    else:
+        a = np.arange(n) * 2 * np.pi / n
+        local = d[0] / np.cos(np.pi / n) * np.stack([np.cos(a), np.sin(a)], 1)
+    c, s = np.cos(pl.yaw), np.sin(pl.yaw)
+    return local @ np.array([[c, s], [-s, c]]) + [pl.x, pl.y]
+
+
+def _apart(a: np.ndarray, b: np.ndarray) -> bool:
+    """Separating-axis test for two convex polygons: True when some edge normal separates them."""
+    for poly in (a, b):
+        edges = np.roll(poly, -1, 0) - poly
+        for nx, ny in np.stack([-edges[:, 1], edges[:, 0]], 1):
+            pa, pb = a @ (nx, ny), b @ (nx, ny)
+            if pa.max() <= pb.min() or pb.max() <= pa.min():
+                return True
+    return False
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_generated_objects_do_not_interpenetrate(kind):
+    """Placed as generated, no two footprints overlap (interpenetrating boxes fly apart when the scene settles:
+    measured on corner layouts, whose two bars shared their corner, and on some grid and round ones)."""
+    for seed in range(40):
+        pl = generated_layout(kind, seed).placements
+        polys = [_outline(q) for q in pl]
+        bad = [(i, j) for i in range(len(pl)) for j in range(i + 1, len(pl)) if not _apart(polys[i], polys[j])]
+        names = [(pl[i].spec.name, pl[j].spec.name) for i, j in bad]
+        assert not bad, f"{kind} seed {seed}: overlapping placements {names}"
 
 
 def test_candidate_pushes_start_outside_every_object():
