@@ -5,7 +5,7 @@ actions): the start pixel lies on free table (no object within the closed finger
 get down to push height), the gripper fits there (nothing under the closed fingers above push height, nothing
 under the palm as high as the palm's underside: ``StartCheck``), it is within ``reach_m`` of the target's centre,
 and the 10 cm path from it hits an object (a push through empty space cannot help); and it cannot carry the target
-out of the workspace (``_keeps_target_in``). The same candidates serve
+out of the workspace (``_keeps_target_in``, a bound from the image). The same candidates serve
 PushNet, the random-push baseline and exploration, so the comparisons between them are fair.
 
 Before the gripper check, 25-32 % of the pushes EPG chose in 15- and 25-object piles were refused by the simulator
@@ -36,7 +36,9 @@ FINGER_MARGIN_M = 0.003  # the closed fingers' footprint grows by this, rounded 
 PALM_MARGIN_M = 0.012  # the palm's: with 5 mm, 2 of 94 chosen or tall-side pushes were still refused (objects
 # 51-57 mm high in the height map under a palm 62 mm up: mesh peaks between pixels, Bullet's collision margins)
 KEEP_IN_MARGIN_M = 0.01  # the target's centre stays this far inside the workspace after a push (``_keeps_target_in``)
-CHAIN_M = 0.03  # how far beside or beyond the fingers' path a push may move the target (through a neighbour)
+CHAIN_M = 0.03  # how far beside or beyond the fingers' reach a push may move the target (through a neighbour)
+HIT_M = 0.012  # the closed fingers' reach beside the path's centre line (as the candidates' hit test)
+CONE_RAD = np.radians(30.0)  # how far from the push's direction a neighbour in between may send the target
 
 
 @dataclass(frozen=True)
@@ -128,16 +130,21 @@ def push_candidates(height: np.ndarray, target_mask: np.ndarray, space: ActionSp
 
 def _keeps_target_in(rows: np.ndarray, cols: np.ndarray, space: ActionSpace, push_distance_m: float) -> np.ndarray:
     """(n_push, H, W) bool: False where a push could carry the target's centre (from the target's pixels ``rows``,
-    ``cols``) out of the workspace, which loses it. Conservative: a push in a direction that would take the centre
-    past ``KEEP_IN_MARGIN_M`` inside the edge, were the target carried the whole push distance, is ruled out from
-    every start that could move the target: the target (radius R: its farthest pixel from its centre) lies ahead of
-    the start within the push distance + R + ``CHAIN_M`` along the direction and within R + ``CHAIN_M`` beside it
-    (a neighbour in the path can carry it on). The other directions keep every start."""
+    ``cols``) out of the workspace, which loses it.
+
+    A start "reaches" the target when the target (radius R: its farthest pixel from its centre) lies ahead of it
+    within the push distance + R + the fingers' half-width ``HIT_M`` + ``CHAIN_M`` along the push, and within
+    R + ``HIT_M`` + ``CHAIN_M`` beside its path (a neighbour in the path can carry the target on). Such a push can
+    move the target by at most what is left of the push once the fingers are within that reach of it, and, through
+    a neighbour, along the contact's normal rather than straight ahead: the start is ruled out when that distance,
+    in the push's direction or up to ``CONE_RAD`` to either side, would take the centre past ``KEEP_IN_MARGIN_M``
+    inside the edge. A bound from the image alone, not a guarantee: a chain of several objects, or a target that
+    rolls, can still go further."""
     n, px = space.image_size, space.pixel_size_m
     xs = (cols + 0.5 - n / 2) * px  # metric offsets from the workspace's centre (``ActionSpace``'s pixel convention)
     ys = (n / 2 - rows - 0.5) * px
     xc, yc = float(xs.mean()), float(ys.mean())
-    radius = float(np.sqrt((xs - xc) ** 2 + (ys - yc) ** 2).max()) + px / 2
+    reach = float(np.sqrt((xs - xc) ** 2 + (ys - yc) ** 2).max()) + px / 2 + HIT_M + CHAIN_M
     limit = space.workspace_m / 2 - KEEP_IN_MARGIN_M
     grid = (np.arange(n) + 0.5 - n / 2) * px
     dx = xc - grid[None, :]  # target centre minus start, per pixel (x along columns, y against rows)
@@ -146,11 +153,15 @@ def _keeps_target_in(rows: np.ndarray, cols: np.ndarray, space: ActionSpace, pus
     for k in range(space.n_push):
         theta = float(space.push_index_to_angle(k))
         ux, uy = np.cos(theta), np.sin(theta)
-        if abs(xc + push_distance_m * ux) <= limit and abs(yc + push_distance_m * uy) <= limit:
-            continue
         along = dx * ux + dy * uy
-        beside = np.abs(dx * uy - dy * ux)
-        keep[k] = ~((along >= -radius) & (along <= push_distance_m + radius + CHAIN_M) & (beside <= radius + CHAIN_M))
+        near = (along >= -reach) & (along <= push_distance_m + reach) & (np.abs(dx * uy - dy * ux) <= reach)
+        if not near.any():
+            continue
+        shift = np.clip(push_distance_m - np.maximum(along - reach, 0.0), 0.0, push_distance_m)
+        exits = np.zeros_like(near)
+        for phi in (theta - CONE_RAD, theta, theta + CONE_RAD):
+            exits |= (np.abs(xc + shift * np.cos(phi)) > limit) | (np.abs(yc + shift * np.sin(phi)) > limit)
+        keep[k] = ~(near & exits)
     return keep
 
 

@@ -1,8 +1,9 @@
 """Generated constrained spaces: seeded tight layouts beside the eight hand-made cases (``epg.sim.constrained``).
 
 A generated layout is a yellow box target among other objects in one of ``KINDS``, with random sizes, gaps and
-pose. It is kept only when simulation shows the two things the eight cases are built to show
-(``check_layout``): no direct grasp on the target succeeds (every pixel of its mask x all 18 orientations), and
+pose, no two objects overlapping as placed (tested: interpenetrating boxes fly apart when the scene settles).
+It is kept only when its settle ends at rest and simulation shows the two things the eight cases are built to
+show (``check_layout``): no direct grasp on the target succeeds (every pixel of its mask x all 18 orientations), and
 some push makes one succeed (pushes from ``candidate_pushes``: 8 directions x 3 lines, each starting behind
 whatever lies on its line). The generator is not tuned to the policy: the kinds and ranges are fixed here, and
 the check alone decides what is kept.
@@ -73,10 +74,10 @@ def _parts(kind: str, rng: np.random.Generator, s: float, hz: float, g) -> list[
         w, length = u(0.012, 0.02), u(0.06, 0.1)
         gu, gv = g(), g()
         # the bar beside the target (u < 0) runs on past the other bar's outer face and closes the corner; the
-        # other bar starts 0.5 mm clear of its inner face (the two shared their corner square, and such
+        # other bar starts 1.5 mm clear of its inner face (the two shared their corner square, and such
         # interpenetrating boxes fly apart when the scene settles)
         v0, v1 = -(s + gv + 2 * w), length - s - 0.01
-        u0, u1 = -(s + gu) + 0.0005, length - s - 0.01
+        u0, u1 = -(s + gu) + 0.0015, length - s - 0.01
         out = [("box", -(s + gu + w), (v0 + v1) / 2, 0.0, (w, (v1 - v0) / 2, hz * u(0.9, 1.2))),
                ("box", (u0 + u1) / 2, -(s + gv + w), 0.0, ((u1 - u0) / 2, w, hz * u(0.9, 1.2)))]
         for side in rng.permutation([(1, 0), (0, 1)])[: rng.integers(0, 3)]:
@@ -114,6 +115,8 @@ def _parts(kind: str, rng: np.random.Generator, s: float, hz: float, g) -> list[
             xy = np.stack([d * np.cos(a), d * np.sin(a)], 1)
             if (np.linalg.norm(xy - np.roll(xy, -1, 0), axis=1) >= 2 * r + 0.001).all():
                 break
+        else:
+            raise RuntimeError(f"round layout: no ring of 3 or more cylinders of radius {r:.3f} m fits")
         return [("cylinder", float(x), float(y), 0.0, (r, heights[i])) for i, (x, y) in enumerate(xy)]
     raise ValueError(f"unknown layout kind {kind!r}; kinds: {KINDS}")
 
@@ -175,7 +178,7 @@ def check_layout(sim, layout: Layout, stride: int = 1) -> dict:
     """Load the layout and test it: ``direct`` = direct grasps on the target that succeed (every ``stride``-th
     mask pixel x every orientation; must be 0), then each candidate push from the loaded scene until one leaves
     the target on the table with some grasp on it succeeding (``freeing_push``; None if none does).
-    ``kept``: no direct grasp succeeds and a freeing push exists."""
+    ``kept``: the layout's settle ended at rest (``settled``), no direct grasp succeeds and a freeing push exists."""
     sim.load_layout(layout.placements)
     settled = bool(sim.last_settle_ok)  # a layout still moving after its settle is not the layout generated
     visible_m2 = (sim.observe().label == 1).sum() * sim.space.pixel_size_m ** 2

@@ -67,33 +67,54 @@ def test_no_candidate_push_is_refused_in_a_dense_pile(sim):
     assert not refused, f"{len(refused)} of 30 candidate pushes refused (palm-region heights, mm: {refused})"
 
 
-def test_no_candidate_push_carries_the_target_out_of_the_workspace(sim):
-    """A target 3 cm inside the workspace's edge with a block beside it on the inner side: before the candidates
-    knew the edge, pushes into the block toward the edge carried the target out of view (lost; 11 of EPG's 13
-    lost targets in Table I's committed run, replayed, went out that way)."""
+# (target, neighbour) centres as offsets from the workspace's centre, in metres: the target 3-3.5 cm inside an
+# edge or a corner, the neighbour on its inner side, straight behind it or diagonally
+EDGE_SCENES = {"top": ((0.0, 0.17), (0.0, 0.125)), "left": ((-0.17, 0.05), (-0.125, 0.05)),
+               "bottom_right": ((0.165, -0.165), (0.12, -0.12)), "top_oblique": ((0.05, 0.17), (0.005, 0.135))}
+
+
+@pytest.mark.parametrize("scene", EDGE_SCENES)
+def test_no_candidate_push_carries_the_target_out_of_the_workspace(sim, scene):
+    """A target near the workspace's edge with a block on its inner side: before the candidates knew the edge,
+    pushes into the pair toward the edge carried the target out of view (lost; 11 of EPG's 13 lost targets in
+    Table I's committed run, replayed, went out that way; 0 of the 13 with the rule). Tried: for every direction
+    with an outward component, the candidate most directly behind the target and the one most directly behind
+    the block (those that move it most)."""
     from epg.sim.env import Placement
     from epg.sim.objects import ObjectSpec
 
+    (tx, ty), (nx, ny) = EDGE_SCENES[scene]
     cx, cy = sim.space.center_xy
-    edge = sim.space.workspace_m / 2
     box = ObjectSpec("block", "box", "test", (0.02, 0.02, 0.02))
-    sim.load_layout([Placement(box, cx, cy + edge - 0.03, 0.0), Placement(box, cx, cy + edge - 0.075, 0.0)])
-    target = next(k for k, (pos, _) in sim.object_poses().items() if pos[1] > cy + edge - 0.05)
+    sim.load_layout([Placement(box, cx + tx, cy + ty, 0.0), Placement(box, cx + nx, cy + ny, 0.0)])
+    target = min(sim.object_poses(), key=lambda k: np.hypot(sim.object_poses()[k][0][0] - cx - tx,
+                                                             sim.object_poses()[k][0][1] - cy - ty))
     obs = sim.observe()
     space = sim.space
     idx = np.argwhere(push_candidates(obs.height_m, obs.label == target, space, sim.s.push_distance_m))
     assert len(idx), "no candidate push on this scene"
-    # the pushes most nearly toward the edge (+y), from behind the pair: those that could carry the target out
-    pushes = [space.push_index_to_pose(int(k), int(r), int(c)) for k, r, c in idx]
-    toward = sorted(pushes, key=lambda p: (-np.sin(p[2]), abs(p[0] - cx)))[:8]
+    outward = np.array([np.sign(tx) if abs(tx) > 0.1 else 0.0, np.sign(ty) if abs(ty) > 0.1 else 0.0])
+    tried = []
+    for k in np.unique(idx[:, 0]):
+        poses = [space.push_index_to_pose(int(k), int(r), int(c)) for _, r, c in idx[idx[:, 0] == k]]
+        th = float(poses[0][2])
+        u = np.array([np.cos(th), np.sin(th)])
+        if u @ outward <= 0.1:
+            continue
+        for ox, oy in ((tx, ty), (nx, ny)):  # most directly behind the target, and behind the block
+            def beside(p, ox=ox, oy=oy, u=u):
+                rel = np.array([cx + ox - p[0], cy + oy - p[1]])
+                return abs(rel[0] * u[1] - rel[1] * u[0]) + 0.1 * max(0.0, -(rel @ u))
+            tried.append(min(poses, key=beside))
+    assert tried, "no candidate push with an outward component: the test would not test"
     state = sim.save_state()
     out = []
     try:
-        for x, y, th in toward:
+        for x, y, th in tried:
             sim.push(float(x), float(y), float(th), obs=obs)
             if target in sim.outside_workspace():
                 out.append((round(float(x), 3), round(float(y), 3), round(float(np.degrees(th)))))
             sim.restore_state(state)
     finally:
         sim.release_state(state)
-    assert not out, f"{len(out)} of {len(toward)} candidate pushes carry the target out (x, y, degrees): {out}"
+    assert not out, f"{len(out)} of {len(tried)} candidate pushes carry the target out (x, y, degrees): {out}"
