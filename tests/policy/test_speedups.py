@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from epg.action_space import ActionSpace
-from epg.policy.pushing import StartCheck, _keeps_target_in, push_candidates
+from epg.policy.pushing import CHAIN_M, CONE_RAD, HIT_M, KEEP_IN_MARGIN_M, StartCheck, _keeps_target_in, push_candidates
 
 
 def _reference_candidates(height, target_mask, space, push_distance_m, clearance_m=0.014, reach_m=0.12):
@@ -35,8 +35,47 @@ def _reference_candidates(height, target_mask, space, push_distance_m, clearance
         # where the gripper fits at the start: StartCheck's own rule (tested against the simulator in
         # tests/policy/test_push_candidates.py); this test is about the shifts and dilations around it
         out[k] = near & ~blocked & hits & StartCheck().start_ok(height, space, th)
-    # and the edge rule (tested against the simulator there too)
+    # and the edge rule (written out candidate by candidate below; tested against the simulator in
+    # tests/policy/test_push_candidates.py)
     return out & _keeps_target_in(rows, cols, space, push_distance_m)
+
+
+def _edge_rule_reference(target_mask, space, push_distance_m, k, row, col) -> bool:
+    """``_keeps_target_in`` for one push, in world coordinates from ``ActionSpace``'s own pixel and pose maps."""
+    rows, cols = np.nonzero(target_mask)
+    tx, ty = space.pixel_to_xy(rows, cols)
+    cx, cy = float(np.mean(tx)), float(np.mean(ty))
+    reach = float(np.max(np.hypot(tx - cx, ty - cy))) + space.pixel_size_m / 2 + HIT_M + CHAIN_M
+    x, y, th = (float(v) for v in space.push_index_to_pose(k, row, col))
+    u = np.array([np.cos(th), np.sin(th)])
+    rel = np.array([cx - x, cy - y])
+    along, beside = float(rel @ u), abs(float(rel[0] * u[1] - rel[1] * u[0]))
+    if not (-reach <= along <= push_distance_m + reach and beside <= reach):
+        return True
+    shift = min(max(push_distance_m - max(along - reach, 0.0), 0.0), push_distance_m)
+    half = space.workspace_m / 2 - KEEP_IN_MARGIN_M
+    for phi in (th - CONE_RAD, th, th + CONE_RAD):
+        ex, ey = cx + shift * np.cos(phi) - space.center_xy[0], cy + shift * np.sin(phi) - space.center_xy[1]
+        if abs(ex) > half or abs(ey) > half:
+            return False
+    return True
+
+
+@pytest.mark.parametrize("where", [(2, 30), (60, 5), (30, 61), (3, 3)])
+def test_edge_rule_equals_its_definition_push_by_push(where):
+    """A 4 x 4 px target at an edge or corner of a workspace centred off the origin: every push kept or ruled
+    out by the vectorised rule as by its definition in world coordinates (and some are ruled out)."""
+    space = ActionSpace(image_size=64, center_xy=(0.5, -0.1))
+    target = np.zeros((64, 64), bool)
+    target[where[0]:where[0] + 4, where[1]:where[1] + 4] = True
+    rows, cols = np.nonzero(target)
+    fast = _keeps_target_in(rows, cols, space, 0.1)
+    assert not fast.all(), "the rule rules nothing out here: the test would not test"
+    rng = np.random.default_rng(where[0])
+    out = np.argwhere(~fast)  # every push ruled out, and as many others drawn at random
+    kept = np.argwhere(fast)
+    for k, r, c in np.concatenate([out, kept[rng.choice(len(kept), len(out), replace=False)]]):
+        assert fast[k, r, c] == _edge_rule_reference(target, space, 0.1, int(k), int(r), int(c)), (k, r, c)
 
 
 @pytest.mark.parametrize("seed", range(4))
