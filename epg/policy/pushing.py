@@ -140,16 +140,18 @@ def _keeps_target_in(rows: np.ndarray, cols: np.ndarray, space: ActionSpace, pus
     in the push's direction or up to ``CONE_RAD`` to either side, would take the centre past ``KEEP_IN_MARGIN_M``
     inside the edge. A bound from the image alone, not a guarantee: a chain of several objects, or a target that
     rolls, can still go further."""
-    n, px = space.image_size, space.pixel_size_m
-    xs = (cols + 0.5 - n / 2) * px  # metric offsets from the workspace's centre (``ActionSpace``'s pixel convention)
-    ys = (n / 2 - rows - 0.5) * px
-    xc, yc = float(xs.mean()), float(ys.mean())
-    reach = float(np.sqrt((xs - xc) ** 2 + (ys - yc) ** 2).max()) + px / 2 + HIT_M + CHAIN_M
-    limit = space.workspace_m / 2 - KEEP_IN_MARGIN_M
-    grid = (np.arange(n) + 0.5 - n / 2) * px
-    dx = xc - grid[None, :]  # target centre minus start, per pixel (x along columns, y against rows)
-    dy = yc + grid[:, None]
+    n, (cx, cy) = space.image_size, space.center_xy
     keep = np.ones((space.n_push, n, n), bool)
+    xs, ys = space.pixel_to_xy(rows, cols)
+    xs, ys = xs - cx, ys - cy  # offsets from the workspace's centre
+    xc, yc = float(xs.mean()), float(ys.mean())
+    limit = space.workspace_m / 2 - KEEP_IN_MARGIN_M
+    if max(abs(xc), abs(yc)) + push_distance_m <= limit:
+        return keep  # no push can carry the centre out: the usual case, away from the edges
+    reach = float(np.sqrt((xs - xc) ** 2 + (ys - yc) ** 2).max()) + space.pixel_size_m / 2 + HIT_M + CHAIN_M
+    gx, gy = space.pixel_to_xy(np.arange(n), np.arange(n))
+    dx = xc - (gx - cx)[None, :]  # target centre minus start, per pixel (x along columns, y against rows)
+    dy = yc - (gy - cy)[:, None]
     for k in range(space.n_push):
         theta = float(space.push_index_to_angle(k))
         ux, uy = np.cos(theta), np.sin(theta)
