@@ -191,6 +191,7 @@ stages:
       - data/models/criticnet.pt
       - epg/action_space.py
       - epg/devices.py
+      - epg/evaluation/gate.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/push_gain_tasks.py
       - epg/evaluation/stats.py
@@ -242,6 +243,10 @@ stages:
       - sim
       - model
       - push.max
+      - push.tau
+      - push.calibration_targets
+      - push.calibration_min_objects
+      - push.calibration_max_objects
       - push.steps
       - push.epsilon_start
       - push.epsilon_end
@@ -250,6 +255,7 @@ stages:
       - push.critic_lr
       - push.huber_delta
       - push.batch_size
+      - push.twin_batch_size
       - push.replay_size
       - push.critic_batch_size
       - push.min_objects
@@ -413,6 +419,7 @@ stages:
       - data/models/twins/criticnet.pt
       - epg/action_space.py
       - epg/devices.py
+      - epg/evaluation/gate.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/push_gain_tasks.py
       - epg/evaluation/stats.py
@@ -465,6 +472,10 @@ stages:
       - sim
       - model
       - push.max
+      - push.tau
+      - push.calibration_targets
+      - push.calibration_min_objects
+      - push.calibration_max_objects
       - push.steps
       - push.epsilon_start
       - push.epsilon_end
@@ -473,6 +484,7 @@ stages:
       - push.critic_lr
       - push.huber_delta
       - push.batch_size
+      - push.twin_batch_size
       - push.replay_size
       - push.critic_batch_size
       - push.min_objects
@@ -520,6 +532,7 @@ stages:
       - epg/data/location.py
       - epg/data/store.py
       - epg/devices.py
+      - epg/evaluation/gate.py
       - epg/evaluation/stats.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
@@ -617,6 +630,7 @@ stages:
       - epg/data/location.py
       - epg/data/store.py
       - epg/devices.py
+      - epg/evaluation/gate.py
       - epg/evaluation/stats.py
       - epg/gripper_geometry.py
       - epg/models/__init__.py
@@ -771,6 +785,7 @@ stages:
       - push.lr
       - push.huber_delta
       - push.batch_size
+      - push.twin_batch_size
       - push.replay_size
       - push.min_objects
       - push.max_objects

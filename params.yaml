@@ -117,14 +117,18 @@ train_critic:
 push:
   max: 5
   tau: 0.8
-  steps: 900
+  calibration_targets: 150
+  calibration_min_objects: 10
+  calibration_max_objects: 25
+  steps: 600
   epsilon_start: 0.5
   epsilon_end: 0.05
-  epsilon_decay_steps: 600
+  epsilon_decay_steps: 400
   lr: 0.0001
   critic_lr: 1.0e-05
   huber_delta: 1.0
   batch_size: 2
+  twin_batch_size: 8
   replay_size: 500
   critic_batch_size: 8
   min_objects: 5
@@ -157,7 +161,7 @@ baselines:
   min_objects: 5
   max_objects: 15
   replay_size: 500
-  mixed_push_steps: 900
+  mixed_push_steps: 600
   warm_start_steps: 1500
   warm_start_batch: 16
   warm_start_lr: 0.001

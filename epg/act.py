@@ -12,8 +12,10 @@ Input:
   ``--segment`` (the depth-only segmenter of ``epg.sim.masks``, run at the nets' pixel size); the target:
   ``--target`` (its id in the labels) or ``--target-pixel ROW COL`` (a pixel of your image on it);
   ``--save-labels`` writes the label image used.
-- settings: ``--params`` (default ``params.yaml``: run from the repository root) gives ``push.tau``, ``push.max``
-  and the nets' pixel size; the nets are ``data/models/*.pt`` unless ``--graspnet`` etc. say otherwise.
+- settings: ``--params`` (default ``params.yaml``: run from the repository root) gives ``push.max`` and the nets'
+  pixel size; the nets are ``data/models/*.pt`` unless ``--graspnet`` etc. say otherwise. The rule grasps at the
+  CriticNet score ``train_push`` calibrated to ``push.tau``'s chance of success (kept in the fine-tuned CriticNet's
+  checkpoint), or at ``push.tau`` itself for a CriticNet checkpoint without one.
 
 Output: the chosen action as JSON on stdout (action "grasp" or "push"; the pixel (row, col) in your image; x, y in
 metres from your image's centre, x to the right and y up; theta in radians counter-clockwise from +x: the jaws'
@@ -202,6 +204,10 @@ def act(args) -> dict:
         crop = critic_crop_px(args.criticnet)  # the crop CriticNet was trained on
     except ValueError as e:
         raise InputError(f"--criticnet {args.criticnet}: {e}") from e
+    # the CriticNet score the rule grasps at: the one train_push calibrated to push.tau's chance of success (kept in
+    # the fine-tuned CriticNet's checkpoint), push.tau itself for a CriticNet without one
+    calibrated = torch.load(args.criticnet, map_location="cpu", weights_only=True).get("threshold")
+    tau = float(calibrated) if isinstance(calibrated, (int, float)) else ps.tau
     torch.set_num_threads(2)
     nets = {name: export_for_inference(load_checkpoint(getattr(args, name))[0]) for name in DEFAULT_MODELS}
     size = load_checkpoint(args.graspnet)[1].image_size
@@ -245,7 +251,7 @@ def act(args) -> dict:
         raise InputError(f"target {target}: its mask vanished when resampled to {net_px * 1000:.2f} mm pixels")
     space = ActionSpace(image_size=size, workspace_m=size * net_px)
     grasp = EPGGraspModule(nets["graspnet"], nets["criticnet"], space, crop)
-    policy = PushGraspPolicy(grasp, nets["pushnet"] if ps.max > 0 else None, space, sim_s.push_distance_m, ps.tau,
+    policy = PushGraspPolicy(grasp, nets["pushnet"] if ps.max > 0 else None, space, sim_s.push_distance_m, tau,
                              ps.max, ps.reach_m)
     d = policy.decide(h_net, lab_net, target, args.pushes_done)
     out = d.as_dict()
@@ -257,14 +263,14 @@ def act(args) -> dict:
                    y=(H / 2 - (ur + 0.5)) * args.pixel_size_m, theta_deg=float(np.degrees(out["theta"])))
     out["target"] = target
     out["masks"] = int(len(np.unique(lab_net[lab_net > 0])))  # masks in the nets' window (a merge shows here)
-    out["settings"] = {"tau": ps.tau, "max_pushes": ps.max, "pushes_done": args.pushes_done,
+    out["settings"] = {"tau": tau, "push_tau": ps.tau, "max_pushes": ps.max, "pushes_done": args.pushes_done,
                        "net_pixel_size_m": net_px, "resampled_by": win.f}
     if args.picture:
         from epg.report.draw import BLUE, draw_push, save_png
         from epg.report.episodes import episode_picture
 
         img = episode_picture(space, h_net, lab_net, target, [], sim_s.push_distance_m,
-                              d.grasp if d.kind == "grasp" else None, d.score >= ps.tau,
+                              d.grasp if d.kind == "grasp" else None, d.score >= tau,
                               title=f"{d.kind} ({d.reason}), score {d.score:.2f}")
         if d.kind == "push":
             draw_push(img, space, d.push.x, d.push.y, d.push.theta, sim_s.push_distance_m, BLUE, 4)

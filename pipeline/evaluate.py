@@ -61,12 +61,20 @@ def config_record(config: Config) -> dict:
 
 def row_threshold(params: dict, row: Row, paths: dict[str, str]) -> float:
     """The row's grasp threshold: calibrated by its training, from the checkpoint of ``row.threshold_net``, or
-    this run's params (``row.threshold``, e.g. push.tau)."""
+    this run's params (``row.threshold``, e.g. push.tau; also for an EPG row whose CriticNet checkpoint holds no
+    calibration)."""
     if row.threshold_net:
         import torch
 
         path = paths[row.threshold_net]
         ck = torch.load(path, map_location="cpu", weights_only=False)
+        if row.threshold == "push.tau" and isinstance(ck, dict) and "threshold" not in ck:
+            # EPG's rows: a CriticNet that train_push did not write (train_critic's, a user's) has no calibration;
+            # the rule compares its score with push.tau itself, as the paper's does
+            tau = section(params, "push", resolve(row.threshold_settings)).tau
+            print(f"[evaluate] {path}: no calibrated threshold (not written by train_push): grasping at CriticNet "
+                  f"score >= push.tau = {tau}")
+            return tau
         if not isinstance(ck, dict) or not isinstance(ck.get("threshold"), (int, float)):
             raise ValueError(f"{path}: the {row.threshold_net} checkpoint holds no calibrated grasp threshold "
                              f"(key 'threshold'); rerun `dvc repro {' '.join(row.trained_by)}`")

@@ -28,7 +28,7 @@ from epg.report.generalisation import (
     layouts_kept_line,
     layouts_table,
 )
-from epg.report.training_notes import budget
+from epg.report.training_notes import budget, tau_note
 from pipeline.common import stage_parser
 from pipeline.outputs import read_json
 
@@ -158,11 +158,12 @@ def main(argv: list[str] | None = None) -> None:
         "- GSR pools the targets of all seeds (the paper averages per-seed GSRs; with equal rounds per seed the two "
         "differ only as the seeds' target counts do; per-seed values are in `results.json`).",
         "- Our main row uses the simulator's exact masks (the paper's EPG used SAM2 masks); the depth-only row is the "
-        "imperfect-mask variant. `push.tau` is our choice (the paper gives no value).",
+        "imperfect-mask variant. `push.tau` is our choice (the paper gives no value), read as a chance of success: "
+        "the rule grasps at the CriticNet score that `train_push` calibrated to it on held-out training scenes.",
         f"- Training data: {sm['collect'].get('labels', '?')} grasp labels; GraspNet validation AUC "
         f"{sm[g_stage].get('val_auc', float('nan')):.3f} ({budget(sm[g_stage])}); CriticNet "
         f"validation AUC {sm[c_stage].get('val_auc', float('nan')):.3f} ({budget(sm[c_stage])}); "
-        f"PushNet {sm[p_stage].get('steps', 0)} bandit steps.",
+        f"PushNet {sm[p_stage].get('steps', 0)} bandit steps." + tau_note(sm[p_stage]),
         "- Wall time per stage (s): " + ", ".join(f"{s} {w:.0f}" for s, w in walls.items() if w is not None)
         + f"; total {sum(w for w in walls.values() if w is not None) / 60:.1f} min (stage work only).",
         "- All settings: `params.yaml` at that commit; each evaluation's own copy is in "

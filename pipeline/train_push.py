@@ -8,15 +8,18 @@ import os
 from dataclasses import asdict
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from epg.devices import resolve_device
+from epg.evaluation.gate import gate_metrics, run_gate
 from epg.evaluation.push_gain_tasks import PUSHERS, CheckSetup
 from epg.models.checkpoint import critic_crop_px, load_checkpoint, save_checkpoint
 from epg.policy.grasp_module import EPGGraspModule
 from epg.report.draw import save_png
 from epg.report.episodes import bandit_episode_pair
 from epg.sim.env import PushGraspSim
+from epg.sim.masks import mask_source
 from epg.train.bandit import bandit_env, new_bandit, push_metrics, write_curve
 from epg.train.push_learner import CriticFineTuner
 from epg.train.push_train import train_push
@@ -69,6 +72,8 @@ def main(argv: list[str] | None = None) -> None:
                                  mlflow_steps(run))
         save_checkpoint(args.out, pushnet, ms)
         save_checkpoint(args.critic_out, criticnet, c_settings, crop)
+        calibration = calibrate_tau(sim, grasp, ps)
+        add_to_checkpoint(args.critic_out, threshold=calibration["threshold"], calibration=calibration)
         write_curve(history, reports)
         for i, ep in enumerate(pictures):
             save_png(reports / "episodes" / f"train_{i + 1}.png",
@@ -78,8 +83,36 @@ def main(argv: list[str] | None = None) -> None:
         setup = CheckSetup(sim_s, os.path.abspath(args.graspnet), os.path.abspath(args.critic_out),
                            os.path.abspath(args.out), crop, ps.masks, ps.max, ps.reach_m, tuple(ps.eval_objects),
                            pushers=PUSHERS if ps.max > 0 else ())
-        metrics = push_metrics(history, push_gain_check(setup, ps, ex, reports))
+        metrics = {**push_metrics(history, push_gain_check(setup, ps, ex, reports)), **calibration}
         finish("train_push", run, metrics, reports, settings, artifacts=(args.out, args.critic_out))
+
+
+def calibrate_tau(sim, grasp: EPGGraspModule, ps) -> dict:
+    """The decision rule's CriticNet threshold: on ``push.calibration_targets`` goals of held-out training piles,
+    GraspNet's grasp on the goal (scored by the fine-tuned CriticNet) and a random grasp on its mask are tried
+    (``epg.evaluation.gate``); the lowest score whose fitted chance of success is at least ``push.tau`` is the
+    threshold. The same trials are EPG's learning gate (greedy against random grasps). ``push.tau`` itself where
+    ``push.calibration_targets`` is 0 or too few trials reach a score."""
+    if ps.calibration_targets == 0 or ps.max == 0:
+        return {"tau": ps.tau, "threshold": ps.tau, "threshold_calibrated": False}
+    grasp.criticnet.eval()  # score as the evaluation will (training is over)
+    rng = np.random.default_rng([ps.seed, 7])
+    result = run_gate(sim, grasp, mask_source(ps.masks), ps.calibration_targets, ps.calibration_min_objects,
+                      ps.calibration_max_objects, rng, desc="calibrate tau", score=grasp.score)
+    m = {"tau": ps.tau, **gate_metrics(result, ps.tau, ps.tau)}
+    if not m.get("threshold_chance_reached", False):  # no score reaches the chance, or too few trials: the score
+        m["threshold"], m["threshold_calibrated"] = ps.tau, False  # itself is compared with push.tau
+    print(f"[train_push] CriticNet threshold for a {ps.tau:.0%} chance of success: {m['threshold']:.3f} "
+          f"(greedy grasps {m['gate_greedy_success']:.0%} vs random {m['gate_random_success']:.0%} on "
+          f"{m['gate_targets']} training goals)")
+    return m
+
+
+def add_to_checkpoint(path: str, **items) -> None:
+    """Add ``items`` to a written checkpoint's payload (the calibrated threshold beside CriticNet's weights)."""
+    payload = torch.load(path, map_location="cpu", weights_only=True)
+    payload.update(items)
+    torch.save(payload, path)
 
 
 if __name__ == "__main__":

@@ -140,8 +140,11 @@ KEY_RERUNS = [(("train_critic", "lr"), {"train_critic", "train_critic_twin"}),
               (("sim", "image_size"), {"collect", "train_grasp", "train_critic"} | TWINS
                | BANDITS | BASELINES | EVALUATE | STUDY | {"objects", "layouts"}),
               (("push", "max"), BANDITS | EVALUATE),
-              (("push", "tau"), EVALUATE),
+              # tau: the chance the EPG bandits' calibration aims at, and the rule's (evaluation)
+              (("push", "tau"), EVALUATE | {"train_push", "train_push_twin"}),
+              (("push", "calibration_targets"), {"train_push", "train_push_twin"}),
               (("push", "twin_rotations"), BANDITS),
+              (("push", "twin_batch_size"), BANDITS),
               # later stages read the crop from CriticNet's checkpoint
               (("train_critic", "crop_px"), {"train_critic", "train_critic_twin"}),
               (("evaluate", "constrained_iterations"), CONSTRAINED),
@@ -250,8 +253,7 @@ def test_config_yaml_carries_the_field_comments():
     from epg.tools.settings_yaml import config_yaml
 
     lines = config_yaml().splitlines()
-    assert ("  steps: 900               # bandit steps (paper: 2000); 0.63 step/s on 2 cores; 400 did not beat "
-            "random pushes") in lines
+    assert "  steps: 600               # bandit steps (paper: 2000)" in lines
     assert any(line.startswith("push:") and "# step 2 (train_push)" in line for line in lines)
     assert "  timestep_s: 0.004166666666666667  # 1/240 s" in lines
     assert "  critic_lr: 1.0e-05       # CriticNet fine-tuning" in lines  # a float YAML 1.1 reads back as one

@@ -49,7 +49,7 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
     replay_size: int = 500
     """Past transitions kept; each update adds one drawn with probability proportional to its last |TD error|
     (Xu: prioritised replay of one past sample per step)."""
-    mixed_push_steps: int = 900  # our bandit's steps against Wang's grasp module (as EPG's own push.steps)
+    mixed_push_steps: int = 600  # our bandit's steps against Wang's grasp module (as EPG's own push.steps)
     """Bandit steps of our PushNet against Wang's grasp module (the "Wang (grasp) + ours (push)" row); EPG's own
     PushNet gets ``push.steps``. The default is EPG's budget (issue 20: "with the main PushNet's bandit budget"): at
     100 steps that PushNet freed 19 of 40 push-gain targets against 28 for random pushes (p = 0.035)."""

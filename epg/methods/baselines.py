@@ -53,6 +53,7 @@ ROWS = {
         (Net("wang2022", WANG, BASELINE_LOADER), Net("graspnet", "data/models/graspnet.pt", EPG_LOADER),
          Net("criticnet", "data/models/criticnet_finetuned.pt", EPG_LOADER)),
         "epg.baselines.factory:epg_grasp_wang_push_policy", gain_reference="epg_no_push",
+        threshold_net="criticnet",  # EPG's calibrated CriticNet threshold (train_push)
         paper_table_i={10: (90.6, 72.9), 15: (89.0, 77.1), 20: (87.5, 79.4), 25: (82.4, 81.3)},
         trained_by=("train_baseline_wang2022", "train_grasp", "train_critic", "train_push"),
         notes="epg.report.training_notes:mixed_grasp_note"),
@@ -79,7 +80,8 @@ STAGES = [
     Stage("train_push_wang_grasp", "pipeline.train_push_baseline_grasp",
           ("--grasp", WANG, "--out", MIXED_PUSHNET, "--reports", _MIXED),
           ("sim", "model", "baselines.mixed_push_steps",
-           Keys("push", but=("tau", "steps", "critic_lr", "critic_batch_size", "workers", "accelerator"))),
+           Keys("push", but=("tau", "steps", "critic_lr", "critic_batch_size", "workers", "accelerator",
+                             "calibration_targets", "calibration_min_objects", "calibration_max_objects"))),
           data=(WANG,), outs=(MIXED_PUSHNET,),
           reports=(f"{_MIXED}/settings.json", f"{_MIXED}/push_gain.json", f"{_MIXED}/curve.png", f"{_MIXED}/episodes"),
           metrics=(f"{_MIXED}/metrics.json",),

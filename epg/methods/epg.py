@@ -22,6 +22,7 @@ ROWS = {
         paper_table_i={10: (81.2, 49.8), 15: (82.5, 49.8), 20: (81.0, 56.3), 25: (74.6, 55.9)},
         trained_by=("train_grasp_twin", "train_critic_twin", "train_push_twin"),
         config_method="epg",  # EPG's policy on the twins' checkpoints
+        threshold_net="criticnet",  # the twin CriticNet's score of a push.tau chance, calibrated by train_push
         notes="epg.report.training_notes:twin_note", push_check="non-equivariant twin"),
     "epg": Row(
         "epg", "EPG", "Ours (EPG)", 60, ("goal", "clearing", "constrained"), _epg_nets("data/models"),
@@ -30,12 +31,14 @@ ROWS = {
         paper_table_ii={10: ((83.0, 97.5), (69.2, 93.9)), 15: ((83.3, 97.6), (62.0, 91.1)),
                         20: ((83.6, 97.7), (53.2, 91.1)), 25: ((80.4, 97.8), (35.5, 87.8))},
         paper_table_iii=(10, 10, 9, 8, 7, 10, 9, 8), trained_by=("train_grasp", "train_critic", "train_push"),
-        main=True, push_check="EPG (C6)"),
+        main=True, push_check="EPG (C6)",
+        threshold_net="criticnet"),  # CriticNet's score of a push.tau chance of success, calibrated by train_push
 }
 
-# train_push reads every push key but tau (only the decision rule reads it) and workers; executor is left out too:
-# the results do not depend on where the check runs (change them and rerun with `dvc repro -f` to use them)
-_PUSH_PARAMS = ("sim", "model", Keys("push", but=("tau", "workers")))
+# train_push reads every push key but workers (tau: the chance its calibration of CriticNet's threshold aims at);
+# executor is left out too: the results do not depend on where the check runs (change them and rerun with
+# `dvc repro -f` to use them)
+_PUSH_PARAMS = ("sim", "model", Keys("push", but=("workers",)))
 
 
 def _step1(name: str, module: str, folder: str, reports: str, params: tuple, extra_reports: tuple[str, ...],

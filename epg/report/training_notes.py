@@ -62,6 +62,22 @@ def gate_note(m: dict) -> str:
             f"mask {rate(m['gate_random_success'])} [{100 * r[0]:.0f}, {100 * r[1]:.0f}]: {verdict}; {threshold}.")
 
 
+def tau_note(m: dict) -> str:
+    """EPG's decision threshold as ``train_push`` calibrated it (``push.tau`` as the chance of success) and the
+    same trials' learning gate."""
+    if not m.get("threshold_calibrated"):
+        return (f" Grasp threshold: CriticNet score >= {m.get('threshold', float('nan')):.3f} (`push.tau`, not "
+                "calibrated).")
+    g, r = m["gate_greedy_ci"], m["gate_random_ci"]
+    verdict = "passed" if m["gate_passed"] else "**FAILED**"
+    return (f" On {m['gate_targets']} goals of held-out training scenes its greedy grasps succeeded "
+            f"{rate(m['gate_greedy_success'])} [{100 * g[0]:.0f}, {100 * g[1]:.0f}] vs random grasps on the goal's "
+            f"mask {rate(m['gate_random_success'])} [{100 * r[0]:.0f}, {100 * r[1]:.0f}] ({verdict}); calibrated "
+            f"grasp threshold: CriticNet score >= {m['threshold']:.3f} (fitted chance of success there "
+            f"{rate(m.get('threshold_fitted_chance'))}, {m.get('threshold_trials')} trials at or above it; "
+            f"`push.tau` {rate(m.get('tau'))} asked).")
+
+
 def baseline_note(row, metrics: dict) -> str:
     """Xu's or Wang's: its online actions, warm start and learning gate (its one training stage)."""
     m = metrics.get(row.trained_by[0], {})
@@ -83,7 +99,7 @@ def mixed_push_note(row, metrics: dict) -> str:
 def mixed_grasp_note(row, metrics: dict) -> str:
     """Wang (push) + EPG (grasp): nets trained by other rows' stages only."""
     return (f"- {row.label}: Wang's push net as trained above (against its own grasp net), our GraspNet and "
-            "CriticNet, `push.tau`.")
+            "CriticNet, EPG's calibrated grasp threshold.")
 
 
 def twin_note(row, metrics: dict) -> str:
@@ -91,4 +107,4 @@ def twin_note(row, metrics: dict) -> str:
     tg, tc, tp = (metrics.get(s, {}) for s in row.trained_by)
     return (f"- Non-equivariant: the twins on the same data, budget cap and settings as EPG: GraspNet {budget(tg)}, "
             f"validation AUC {auc(tg)}; CriticNet {budget(tc)}, validation AUC {auc(tc)}; PushNet {tp.get('steps')} "
-            f"bandit steps in {tp.get('train_wall_s', 0) / 60:.1f} min.")
+            f"bandit steps in {tp.get('train_wall_s', 0) / 60:.1f} min." + tau_note(tp))

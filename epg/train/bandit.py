@@ -41,7 +41,8 @@ def bandit_env(sim: PushGraspSim, grasp, pushnet: torch.nn.Module, ps: PushSetti
     augmentation for a non-equivariant twin)."""
     env = PushEpisodes(sim, GraspImagination(sim, grasp), mask_source(ps.masks), ps.max, ps.min_objects,
                        ps.max_objects, "train", env_rng)
-    learner = PushLearner(pushnet, sim.space, ps.lr, ps.huber_delta, ps.batch_size, ps.replay_size,
+    batch = ps.batch_size if ms.equivariant else ps.twin_batch_size
+    learner = PushLearner(pushnet, sim.space, ps.lr, ps.huber_delta, batch, ps.replay_size,
                           augment=not ms.equivariant, rng=learn_rng, rotations=ps.twin_rotations)
     return env, learner
 

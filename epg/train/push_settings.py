@@ -9,13 +9,23 @@ from dataclasses import dataclass
 class PushSettings:  # step 2 (train_push) and the decision rule (evaluation)
     max: int = 5  # pushes allowed per target before the grasp is forced (paper: 5); 0 = never push
     """Pushes allowed per target before the grasp is forced (paper: 5); 0 = never push."""
-    tau: float = 0.8  # CriticNet score at which the policy grasps instead of pushing
-    """CriticNet score at or above which the policy grasps instead of pushing (the decision rule, evaluation)."""
-    steps: int = 900  # bandit steps (paper: 2000); 0.63 step/s on 2 cores; 400 did not beat random pushes
+    tau: float = 0.8  # chance of success at which the policy grasps instead of pushing
+    """The decision rule grasps instead of pushing when the grasp's chance of success is at least ``tau``: at or
+    above the CriticNet score that ``train_push`` calibrates to this chance on held-out training scenes (the score
+    itself where ``calibration_targets`` is 0)."""
+    calibration_targets: int = 150  # held-out training goals that calibrate CriticNet's score of a tau chance
+    """Goals of held-out training scenes on which ``train_push`` tries GraspNet's grasp and scores it with the
+    fine-tuned CriticNet: the lowest score whose fitted chance of success reaches ``tau`` becomes the rule's
+    threshold (kept in the CriticNet checkpoint; ``epg.evaluation.gate``, as the baselines' thresholds). 0: the
+    rule compares the score with ``tau`` itself."""
+    calibration_min_objects: int = 10
+    calibration_max_objects: int = 25
+    """Object counts of the calibration's training piles (Table I's range)."""
+    steps: int = 600  # bandit steps (paper: 2000)
     """Bandit steps, one push and one PushNet update each (paper: 2000)."""
     epsilon_start: float = 0.5
     epsilon_end: float = 0.05
-    epsilon_decay_steps: int = 600
+    epsilon_decay_steps: int = 400
     """Exploration: epsilon falls linearly from start to end over this many steps, then stays."""
     lr: float = 1e-4  # PushNet
     """PushNet's Adam learning rate."""
@@ -25,6 +35,9 @@ class PushSettings:  # step 2 (train_push) and the decision rule (evaluation)
     """delta of eq. 3's Huber loss."""
     batch_size: int = 2
     """Transitions per PushNet update: the newest and ones drawn from the replay of recent pushes."""
+    twin_batch_size: int = 8  # the non-equivariant twin's PushNet batch (the C6 PushNet's is batch_size)
+    """``batch_size`` of a non-equivariant twin's PushNet (the same pushes, more replayed ones per update); the
+    equivariant PushNet ignores it. 8, not 2: at 2 the twin's greedy pushes fell behind random ones (README)."""
     replay_size: int = 500
     critic_batch_size: int = 8
     """Imagined grasps per CriticNet fine-tuning step (drawn from a replay of the same size)."""
@@ -57,12 +70,18 @@ class PushSettings:  # step 2 (train_push) and the decision rule (evaluation)
             raise ValueError(f"push.max must be >= 0 (got {self.max}); 0 = never push")
         if not 0.0 <= self.tau <= 1.0:
             raise ValueError(f"push.tau must be in [0, 1] (got {self.tau})")
-        for name in ("steps", "batch_size", "replay_size", "critic_batch_size", "threads"):
+        for name in ("steps", "batch_size", "twin_batch_size", "replay_size", "critic_batch_size", "threads"):
             if getattr(self, name) < 1:
                 raise ValueError(f"push.{name} must be >= 1 (got {getattr(self, name)})")
         if not 0.0 <= self.epsilon_end <= self.epsilon_start <= 1.0:
             raise ValueError(f"need 0 <= push.epsilon_end <= push.epsilon_start <= 1 (got {self.epsilon_end}, "
                              f"{self.epsilon_start})")
+        if self.calibration_targets < 0:
+            raise ValueError(f"push.calibration_targets must be >= 0 (got {self.calibration_targets}); 0 = no "
+                             "calibration")
+        if not 2 <= self.calibration_min_objects <= self.calibration_max_objects <= 40:
+            raise ValueError(f"need 2 <= push.calibration_min_objects <= push.calibration_max_objects <= 40 (got "
+                             f"{self.calibration_min_objects}, {self.calibration_max_objects})")
         if not 2 <= self.min_objects <= self.max_objects <= 40:
             raise ValueError(f"need 2 <= push.min_objects <= push.max_objects <= 40 (got {self.min_objects}, "
                              f"{self.max_objects})")

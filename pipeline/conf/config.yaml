@@ -112,15 +112,19 @@ train_critic:
 
 push:                      # step 2 (train_push) and the decision rule (evaluation)
   max: 5                   # pushes allowed per target before the grasp is forced (paper: 5); 0 = never push
-  tau: 0.8                 # CriticNet score at which the policy grasps instead of pushing
-  steps: 900               # bandit steps (paper: 2000); 0.63 step/s on 2 cores; 400 did not beat random pushes
+  tau: 0.8                 # chance of success at which the policy grasps instead of pushing
+  calibration_targets: 150  # held-out training goals that calibrate CriticNet's score of a tau chance
+  calibration_min_objects: 10
+  calibration_max_objects: 25
+  steps: 600               # bandit steps (paper: 2000)
   epsilon_start: 0.5
   epsilon_end: 0.05
-  epsilon_decay_steps: 600
+  epsilon_decay_steps: 400
   lr: 0.0001               # PushNet
   critic_lr: 1.0e-05       # CriticNet fine-tuning
   huber_delta: 1.0
   batch_size: 2
+  twin_batch_size: 8       # the non-equivariant twin's PushNet batch (the C6 PushNet's is batch_size)
   replay_size: 500
   critic_batch_size: 8
   min_objects: 5
@@ -154,7 +158,7 @@ baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulato
   min_objects: 5
   max_objects: 15
   replay_size: 500
-  mixed_push_steps: 900    # our bandit's steps against Wang's grasp module (as EPG's own push.steps)
+  mixed_push_steps: 600    # our bandit's steps against Wang's grasp module (as EPG's own push.steps)
   warm_start_steps: 1500   # supervised steps on the grasp store's trials first (0: none); 2.7 min
   warm_start_batch: 16
   warm_start_lr: 0.001

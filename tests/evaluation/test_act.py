@@ -258,3 +258,23 @@ def test_bad_label_images_say_what_is_wrong(tmp_path, labels, message):
     np.save(tmp_path / "labels.npy", labels)
     with pytest.raises(InputError, match=message):
         read_labels(tmp_path / "labels.npy", (8, 8))
+
+
+def test_act_grasps_at_the_threshold_calibrated_into_the_critic_checkpoint(scene, tiny_checkpoints, capsys, tmp_path):
+    """push.tau is a chance of success; a fine-tuned CriticNet's checkpoint holds the score train_push calibrated
+    to it, and that score decides: threshold 0 grasps at once even with push.tau 1 (which alone would push)."""
+    import shutil
+
+    from pipeline.train_push import add_to_checkpoint
+
+    critic = tmp_path / "critic_calibrated.pt"
+    shutil.copy(tiny_checkpoints["criticnet"], critic)
+    add_to_checkpoint(str(critic), threshold=0.0, calibration={"tau": 1.0})
+    params = scene / "params.yaml"
+    params.write_text(yaml.safe_dump({"sim": {"image_size": 32}, "push": {"tau": 1.0, "max": 5}}))
+    nets = [f"--{k}={v}" for k, v in {**tiny_checkpoints, "criticnet": str(critic)}.items()]
+    args = ["--depth", str(scene / "depth.png"), "--pixel-size-m", "0.005", "--labels", str(scene / "labels.png"),
+            "--target", "1", "--params", str(params), *nets]
+    assert main(args) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["action"] == "grasp" and out["settings"]["tau"] == 0.0 and out["settings"]["push_tau"] == 1.0

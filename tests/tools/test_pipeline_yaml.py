@@ -86,7 +86,8 @@ def test_a_new_row_is_one_registry_entry(monkeypatch):
 def test_keys_expand_to_the_settings_fields():
     stages = _stages(pipeline_yaml.dvc_yaml())
     push = [p for p in stages["train_push"]["params"] if isinstance(p, str) and p.startswith("push.")]
-    assert "push.steps" in push and "push.tau" not in push and "push.workers" not in push
+    # tau: the chance train_push's calibration aims at; workers: where its check runs, not what it finds
+    assert "push.steps" in push and "push.tau" in push and "push.workers" not in push
 
 
 def test_the_stage_package_imports_outside_the_repository(tmp_path, python):

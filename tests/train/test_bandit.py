@@ -361,3 +361,28 @@ def test_the_bandit_never_chooses_again_a_push_that_moved_nothing():
     train_push(env, learner, critic, settings, 0.1, np.random.default_rng(0))
     first_four = [tuple(int(v) for v in i) for i in peak_first[:4]]
     assert chosen == first_four * 2  # each episode: its four best pushes in turn, none twice; a new episode anew
+
+
+@pytest.mark.parametrize("equivariant", [True, False])
+def test_the_twin_pushnet_updates_on_its_own_batch_size(bsim, equivariant):
+    """``push.twin_batch_size`` sets the non-equivariant twin's replayed transitions per update; the C6 PushNet keeps
+    ``push.batch_size``. An update draws that many transitions (the newest and replayed ones)."""
+    from epg.train.bandit import bandit_env
+
+    ps = PushSettings(batch_size=2, twin_batch_size=5, replay_size=20)
+    ms = ModelSettings(**{**TINY.__dict__, "equivariant": equivariant})
+    net = build_pushnet(ms)
+    _, learner = bandit_env(bsim, AcrossAxisGrasp(bsim.space, 0.0), net, ps, ms, np.random.default_rng(0),
+                            np.random.default_rng(1))
+    assert learner.batch_size == (2 if equivariant else 5)
+    space = ActionSpace(image_size=32, workspace_m=0.4)
+    learner.space = space
+    height = np.zeros((32, 32), np.float32)
+    labels = np.zeros((32, 32), np.int64)
+    height[14:18, 14:18], labels[14:18, 14:18] = 0.03, 1
+    for i in range(3):
+        learner.add(Transition(height, labels, 1, (i, 16, 9), 0.1 * i))
+    seen = []
+    learner._samples = lambda t: seen.append(t) or [t]
+    assert np.isfinite(learner.update())
+    assert len(seen) == learner.batch_size and seen[0] is learner.replay[-1]

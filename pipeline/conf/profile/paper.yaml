@@ -26,6 +26,7 @@ push:
   steps: 2000            # paper: 2000 PushNet steps, CriticNet fine-tuned for as many
   epsilon_decay_steps: 1500
   batch_size: 8
+  twin_batch_size: 32    # 4x the C6 PushNet's, as in the default profile (not measured at this size)
   critic_batch_size: 32
   eval_targets: 300
   eval_objects: [10, 15, 20, 25]

@@ -27,6 +27,9 @@ push:
   max_objects: 6
   eval_targets: 2
   eval_objects: [6]
+  calibration_targets: 4
+  calibration_min_objects: 4
+  calibration_max_objects: 6
 baselines:
   steps: 8
   min_objects: 4

@@ -55,6 +55,9 @@ evaluate:
   - 7
   - 8
   constrained_iterations: 10
+  everyday_per_kind: 10
+  layout_tries: 40
+  layouts_per_kind: 8
   masks:
   - sim
   - depth
