@@ -145,7 +145,7 @@ def main(argv: list[str] | None = None) -> None:
         "",
         "## Settings and sizes",
         "",
-        f"- Decision rule: grasp when CriticNet's score >= `push.tau` = {push['tau']} or after `push.max` = "
+        f"- Decision rule: grasp when CriticNet's score >= {_rule_threshold(ev['goal'])} or after `push.max` = "
         f"{push['max']} pushes; pushes start within `push.reach_m` = {push['reach_m']} m of the target.",
         f"- Clutter tasks: {es['seeds']} seed(s) x round({es['targets_per_seed']} / objects) rounds per object count "
         f"({', '.join(f'{n}: {r}' for n, r in rounds.items())}); objects: `{es['objects']}`; masks: "
@@ -158,8 +158,8 @@ def main(argv: list[str] | None = None) -> None:
         "- GSR pools the targets of all seeds (the paper averages per-seed GSRs; with equal rounds per seed the two "
         "differ only as the seeds' target counts do; per-seed values are in `results.json`).",
         "- Our main row uses the simulator's exact masks (the paper's EPG used SAM2 masks); the depth-only row is the "
-        "imperfect-mask variant. `push.tau` is our choice (the paper gives no value), read as a chance of success: "
-        "the rule grasps at the CriticNet score that `train_push` calibrated to it on held-out training scenes.",
+        "imperfect-mask variant (it grasps at the same threshold, calibrated on exact masks). `push.tau` is our "
+        "choice (the paper gives no value), read as a chance of success (`train_push`'s calibration, below).",
         f"- Training data: {sm['collect'].get('labels', '?')} grasp labels; GraspNet validation AUC "
         f"{sm[g_stage].get('val_auc', float('nan')):.3f} ({budget(sm[g_stage])}); CriticNet "
         f"validation AUC {sm[c_stage].get('val_auc', float('nan')):.3f} ({budget(sm[c_stage])}); "
@@ -336,6 +336,16 @@ def _other_pictures(registry: dict, reports: Path) -> list[str]:
         out += [_pictures(reports / Path(results_dir(r, "goal")).relative_to("reports") / "pictures", reports,
                           r.pictures, r.name), ""]
     return out
+
+
+def _rule_threshold(results: dict) -> str:
+    """The main row's grasp threshold as its evaluation used it (its first configuration's ``tau``), and
+    ``push.tau``, the chance of success it was calibrated for."""
+    configs, tau = results["settings"].get("configs") or [{}], results["settings"]["push"]["tau"]
+    used = configs[0].get("tau")
+    if used is None or abs(used - tau) < 1e-12:
+        return f"`push.tau` = {tau}"
+    return f"{used:.3f} (the score `train_push` calibrated to a `push.tau` = {tau} chance of success)"
 
 
 def failed_rows(registry: dict, row_metrics: dict) -> set[str]:

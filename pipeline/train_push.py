@@ -91,20 +91,22 @@ def calibrate_tau(sim, grasp: EPGGraspModule, ps) -> dict:
     """The decision rule's CriticNet threshold: on ``push.calibration_targets`` goals of held-out training piles,
     GraspNet's grasp on the goal (scored by the fine-tuned CriticNet) and a random grasp on its mask are tried
     (``epg.evaluation.gate``); the lowest score whose fitted chance of success is at least ``push.tau`` is the
-    threshold. The same trials are EPG's learning gate (greedy against random grasps). ``push.tau`` itself where
-    ``push.calibration_targets`` is 0 or too few trials reach a score."""
+    threshold; where none reaches it, the lowest score of the best-fitted level (as for the baselines). The same
+    trials are EPG's learning gate (greedy against random grasps). ``push.tau`` itself where
+    ``push.calibration_targets`` is 0, ``push.max`` is 0, or under 10 trials lie at or above any score."""
     if ps.calibration_targets == 0 or ps.max == 0:
         return {"tau": ps.tau, "threshold": ps.tau, "threshold_calibrated": False}
     grasp.criticnet.eval()  # score as the evaluation will (training is over)
     rng = np.random.default_rng([ps.seed, 7])
     result = run_gate(sim, grasp, mask_source(ps.masks), ps.calibration_targets, ps.calibration_min_objects,
                       ps.calibration_max_objects, rng, desc="calibrate tau", score=grasp.score)
+    # under 10 trials at or above a score: push.tau itself (threshold_calibrated False); where no score reaches the
+    # chance, the lowest score of the best-fitted level, as for the baselines (epg.evaluation.gate.calibrate)
     m = {"tau": ps.tau, **gate_metrics(result, ps.tau, ps.tau)}
-    if not m.get("threshold_chance_reached", False):  # no score reaches the chance, or too few trials: the score
-        m["threshold"], m["threshold_calibrated"] = ps.tau, False  # itself is compared with push.tau
-    print(f"[train_push] CriticNet threshold for a {ps.tau:.0%} chance of success: {m['threshold']:.3f} "
-          f"(greedy grasps {m['gate_greedy_success']:.0%} vs random {m['gate_random_success']:.0%} on "
-          f"{m['gate_targets']} training goals)")
+    fitted = m.get("threshold_fitted_chance")
+    print(f"[train_push] CriticNet threshold {m['threshold']:.3f} (push.tau {ps.tau}; fitted chance of success "
+          f"there {'-' if fitted is None else f'{fitted:.0%}'}); greedy grasps {m['gate_greedy_success']:.0%} vs "
+          f"random {m['gate_random_success']:.0%} on {m['gate_targets']} training goals")
     return m
 
 

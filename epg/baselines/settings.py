@@ -35,7 +35,7 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
     """Grasp when the best goal grasp Q reaches this, else push (in training; in the evaluation where the
     threshold is not calibrated, see ``calibration_success``). Xu's paper grasps at Q > 1.8 with a grasp reward
     of 1 and discount 0.5 (a maximum of 2: 90 %), its test code at 1.5 (75 %); our grasp is terminal, so Q
-    estimates the chance of lifting the goal, and 0.8 is EPG's own threshold (``push.tau``) on its score."""
+    estimates the chance of lifting the goal, and 0.8 is EPG's ``push.tau`` (a chance of success)."""
     push_gain_margin: float = 0.1  # push reward +0.5 when the goal's grasp Q rises by more (Xu Eq. 5)
     """A push earns +0.5 when the goal's best grasp Q rises by more than this and the scene changed, -0.5 when
     nothing moved, 0 otherwise (Xu Eq. 5, Wang Eqs. 1-3)."""

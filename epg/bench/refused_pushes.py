@@ -61,7 +61,11 @@ def main(argv: list[str] | None = None) -> None:
         return r
 
     sim.push = counted
-    config = Config("epg", "sim", ps.max, ps.tau, ps.reach_m, "epg")
+    from epg.methods import find
+    from pipeline.evaluate import row_threshold
+
+    # the evaluation's rule: the threshold train_push calibrated into the CriticNet checkpoint (push.tau without one)
+    config = Config("epg", "sim", ps.max, row_threshold(params, find("epg"), {"criticnet": critic}), ps.reach_m, "epg")
     try:
         for n in args.objects:
             counts.clear()

@@ -64,7 +64,7 @@ def calibrate(greedy: list[tuple[float, bool]], chance: float, fallback: float) 
 
     The chance of success as a function of the grasp's score (Q clipped to [0, 1], as the rule compares it) is
     fitted by isotonic regression on the greedy trials (trials of equal score pooled); the threshold is the lowest
-    score whose fitted chance is at least ``chance``, so that, as with EPG's ``push.tau`` on CriticNet's score,
+    score whose fitted chance is at least ``chance`` (EPG's: ``push.tau``, on CriticNet's score), so that
     the rule grasps when *this* grasp is likely enough to succeed. At least ``MIN_ABOVE`` trials must lie at or
     above it. Where no score gets there (flag False), the threshold is the lowest score of the best-fitted level
     that has ``MIN_ABOVE`` trials at or above it: the rule grasps at once where the net is as sure as it gets,

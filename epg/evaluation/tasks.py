@@ -8,7 +8,8 @@ Protocols, as done here:
 - **Goal-conditioned push-grasp in clutter** (Table I): a round drops ``n`` test objects and segments the initial
   scene; every mask (at least ``MIN_MASK_M2``), with the simulator's object under most of it, is the target
   in turn, each from the initial state (saved once, restored before each target). The policy pushes until the
-  grasp score reaches ``push.tau`` or ``push.max`` pushes are done, then grasps once; the grasp is a trial that
+  grasp score reaches the row's threshold (EPG: the CriticNet score ``train_push`` calibrated to ``push.tau``) or
+  ``push.max`` pushes are done, then grasps once; the grasp is a trial that
   is judged (the target lifted) and undone. A target pushed out of view or hidden under others ends its episode as
   a failed attempt ("lost"). GSR = successes / targets (attempts including the lost), ME = grasps / actions.
 - **Clutter clearing** (Table II): the same scenes; each step's target is the mask with GraspNet's highest grasp
@@ -57,7 +58,7 @@ class Config:
     name: str
     masks: str  # "sim" or "depth"
     max_pushes: int
-    tau: float  # the grasp threshold of the row's decision rule (EPG: push.tau; the baselines' Q threshold)
+    tau: float  # the row's grasp threshold (EPG: its calibrated CriticNet score; the baselines': their Q's)
     reach_m: float = 0.12
     method: str = "epg"  # which nets and rule: a row of the methods registry (epg.methods)
     border_occupancy: float | None = None  # push while the goal's border occupancy is above it (the baselines'

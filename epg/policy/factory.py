@@ -14,7 +14,7 @@ def need(nets: dict, role: str, method: str):
 
 
 def epg_policy(config, nets: dict, space: ActionSpace, push_distance_m: float) -> PushGraspPolicy:
-    """GraspNet proposes, CriticNet scores (``push.tau``), PushNet pushes (not needed without pushes)."""
+    """GraspNet proposes, CriticNet scores (against ``config.tau``), PushNet pushes (not needed without pushes)."""
     from epg.policy.grasp_module import EPGGraspModule
 
     m = config.method

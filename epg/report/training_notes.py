@@ -64,18 +64,28 @@ def gate_note(m: dict) -> str:
 
 def tau_note(m: dict) -> str:
     """EPG's decision threshold as ``train_push`` calibrated it (``push.tau`` as the chance of success) and the
-    same trials' learning gate."""
-    if not m.get("threshold_calibrated"):
-        return (f" Grasp threshold: CriticNet score >= {m.get('threshold', float('nan')):.3f} (`push.tau`, not "
-                "calibrated).")
-    g, r = m["gate_greedy_ci"], m["gate_random_ci"]
-    verdict = "passed" if m["gate_passed"] else "**FAILED**"
-    return (f" On {m['gate_targets']} goals of held-out training scenes its greedy grasps succeeded "
-            f"{rate(m['gate_greedy_success'])} [{100 * g[0]:.0f}, {100 * g[1]:.0f}] vs random grasps on the goal's "
-            f"mask {rate(m['gate_random_success'])} [{100 * r[0]:.0f}, {100 * r[1]:.0f}] ({verdict}); calibrated "
-            f"grasp threshold: CriticNet score >= {m['threshold']:.3f} (fitted chance of success there "
-            f"{rate(m.get('threshold_fitted_chance'))}, {m.get('threshold_trials')} trials at or above it; "
-            f"`push.tau` {rate(m.get('tau'))} asked).")
+    same trials' learning gate (shown, not used to flag the row: EPG's rows are not ``Row.gated``)."""
+    if "threshold" not in m:
+        return " Grasp threshold: not recorded (a `train_push` before the calibration)."
+    gate = ""
+    if "gate_passed" in m:
+        g, r = m["gate_greedy_ci"], m["gate_random_ci"]
+        gate = (f" On {m['gate_targets']} goals of held-out training scenes its greedy grasps succeeded "
+                f"{rate(m['gate_greedy_success'])} [{100 * g[0]:.0f}, {100 * g[1]:.0f}] vs random grasps on the "
+                f"goal's mask {rate(m['gate_random_success'])} [{100 * r[0]:.0f}, {100 * r[1]:.0f}] "
+                f"({'greedy ahead' if m['gate_passed'] else '**greedy not ahead**'}).")
+    there = (f"fitted chance of success there {rate(m.get('threshold_fitted_chance'))}, "
+             f"{m.get('threshold_trials')} trials at or above it")
+    if m.get("threshold_calibrated") and m.get("threshold_chance_reached"):
+        return (f"{gate} Calibrated grasp threshold: CriticNet score >= {m['threshold']:.3f} ({there}; `push.tau` "
+                f"{rate(m.get('tau'))} asked).")
+    if m.get("threshold_calibrated"):
+        return (f"{gate} No CriticNet score reached a fitted {rate(m.get('tau'))} chance: grasp threshold "
+                f"{m['threshold']:.3f}, the lowest score of the best-fitted level ({there}), as for the baselines.")
+    if "gate_passed" not in m:
+        return f" Grasp threshold: CriticNet score >= {m['threshold']:.3f} (`push.tau`; calibration off)."
+    return (f"{gate} Too few trials to calibrate (under 10): grasp threshold `push.tau` = {m['threshold']:.3f} "
+            "itself.")
 
 
 def baseline_note(row, metrics: dict) -> str:
