@@ -23,7 +23,8 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path, python):
         # workers 1, as collect and evaluate: the check's one target in-process (its pool and Ray runs are
         # tests/evaluation/test_push_gain_tasks.py's)
         "push": {"steps": 3, "epsilon_decay_steps": 2, "min_objects": 3, "max_objects": 4, "eval_targets": 1,
-                 "eval_objects": [4], "batch_size": 2, "critic_batch_size": 2, "workers": 1},
+                 "eval_objects": [4], "batch_size": 2, "critic_batch_size": 2, "workers": 1,
+                 "calibration_targets": 3, "calibration_min_objects": 3, "calibration_max_objects": 4},
         "evaluate": {"object_counts": [4], "seeds": 1, "targets_per_seed": 4, "constrained_cases": [1],
                      "constrained_iterations": 1, "pictures": 1, "workers": 1, "everyday_per_kind": 5,
                      "layouts_per_kind": 1, "layout_tries": 6},
@@ -89,6 +90,8 @@ def test_pipeline_end_to_end_on_tiny_settings(tmp_path, python):
 
     push = json.loads((reports / "train_push/metrics.json").read_text())
     assert push["steps"] == 3 and push["eval_targets"] == 1 and push["steps_per_s"] > 0
+    # the threshold's calibration ran on its 3 training goals: too few to fit, so push.tau itself
+    assert push["gate_targets"] == 3 and not push["threshold_calibrated"] and push["threshold"] == push["tau"]
     assert len((reports / "train_push/curve.csv").read_text().splitlines()) == 4
     assert (reports / "train_push/curve.png").exists()
     gain = json.loads((reports / "train_push/push_gain.json").read_text())
