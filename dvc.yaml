@@ -2117,6 +2117,9 @@ stages:
       - reports/baselines/xu2021/metrics.json
       - reports/baselines/wang2022/metrics.json
       - reports/baselines/pushnet_wang_grasp/metrics.json
+      - reports/train_push/push_gain.json
+      - reports/twins/train_push/push_gain.json
+      - reports/baselines/pushnet_wang_grasp/push_gain.json
       - epg/evaluation/results.py
       - epg/evaluation/stats.py
       - epg/methods/__init__.py

@@ -10,6 +10,7 @@ from epg.evaluation.results import push_gain
 from epg.methods import all_rows, all_stages, main_row, metrics_folder, resolve, results_dir, stage_named
 from epg.methods.epg import study_stages
 from epg.report.evaluation import (
+    first_push_table,
     push_gain_chart,
     push_gain_table,
     pushnet_check_table,
@@ -208,6 +209,12 @@ def main(argv: list[str] | None = None) -> None:
         "",
         pushnet_check_table(_push_checks(registry, every_metrics)),
         "",
+        "The bandit learns the reward of *one* push, and `push.max` random pushes free most of these targets, so "
+        "the counts above saturate. The same episodes, counting only the targets freed by each pusher's first "
+        "push (paired on the same targets), and every push each used:",
+        "",
+        first_push_table(_push_gains(registry, reports)),
+        "",
         "## Table II: clutter clearing (GSR and DR, %, without / with pushes)",
         "",
         table_two(_merged(ev, rows, "clearing"), list(es_clear["object_counts"]), registry, failed),
@@ -310,8 +317,9 @@ def _training_notes(registry: dict, metrics: dict) -> str:
     return "\n".join(lines)
 
 
-def _push_checks(registry: dict, metrics: dict) -> dict:
-    """{label: metrics} of every row's PushNet check (``Row.push_check``), the main row's first."""
+def _push_check_stages(registry: dict) -> dict:
+    """{label: the stage that writes its push_gain.json} of every row's PushNet check (``Row.push_check``), the
+    main row's first."""
     out = {}
     for r in sorted(registry.values(), key=lambda r: not r.main):
         if r.push_check:
@@ -320,7 +328,21 @@ def _push_checks(registry: dict, metrics: dict) -> dict:
             if stage is None:
                 raise ValueError(f"row {r.name!r} has push_check={r.push_check!r} but none of its stages "
                                  f"{r.trained_by} writes push_gain.json")
-            out[r.push_check] = metrics.get(metrics_folder(stage), {})
+            out[r.push_check] = stage
+    return out
+
+
+def _push_checks(registry: dict, metrics: dict) -> dict:
+    """{label: metrics} of every row's PushNet check (``Row.push_check``), the main row's first."""
+    return {label: metrics.get(metrics_folder(stage), {}) for label, stage in _push_check_stages(registry).items()}
+
+
+def _push_gains(registry: dict, reports: Path) -> dict:
+    """{label: push_gain.json} of every row's PushNet check."""
+    out = {}
+    for label, stage in _push_check_stages(registry).items():
+        f = next(f for f in stage.reports if f.endswith("/push_gain.json"))
+        out[label] = read_json(reports / Path(f).relative_to("reports"), f"run `dvc repro {stage.name}`")
     return out
 
 

@@ -187,7 +187,7 @@ def push_gain_table(gain: dict) -> str:
 def pushnet_check_table(checks: dict[str, dict]) -> str:
     """train_push's push-gain check of each PushNet (``{label: the stage's metrics}``): targets freed by PushNet's
     pushes and by random candidate pushes from the same states, Wilson 95 % intervals, the targets only one of
-    them freed and the two-sided sign test on those."""
+    them freed and the two-sided sign test on those; "ahead" or "behind" only where that test gives p < 0.05."""
     from epg.evaluation.stats import wilson
 
     def freed(m: dict, arm: str) -> str:
@@ -202,8 +202,57 @@ def pushnet_check_table(checks: dict[str, dict]) -> str:
             lines.append(f"| {label} | {m.get('steps', '-')} | - | - | - | - | - | - | not run |")
             continue
         a, b = m["eval_successes_pushnet"], m["eval_successes_random"]
-        verdict = "ahead" if a > b else "behind" if a < b else "level"
+        verdict = _verdict(a, b, m["eval_sign_test_p"])
         lines.append(f"| {label} | {m.get('steps', '-')} | {m['eval_targets']} | {freed(m, 'pushnet')} | "
                      f"{freed(m, 'random')} | {m['eval_pushnet_only']} | {m['eval_random_only']} | "
                      f"{m['eval_sign_test_p']:.3g} | {verdict} |")
+    return "\n".join(lines)
+
+
+def _verdict(a: int, b: int, p: float, alpha: float = 0.05) -> str:
+    """PushNet against random pushes: ahead or behind only where the sign test says more than chance."""
+    if p >= alpha or a == b:
+        return "level"
+    return "ahead" if a > b else "behind"
+
+
+def first_push_counts(gain: dict) -> dict:
+    """From a push-gain check's episodes (``push_gain.json``): the targets PushNet's and random pushes freed with
+    their *first* push, the targets only one of them freed so, the sign test on those, and each pusher's pushes in
+    all. The bandit learns the reward of one push; with ``push.max`` pushes random ones free most targets, so
+    the first push is where a PushNet that learned where to push shows most."""
+    from epg.evaluation.stats import paired_counts
+
+    def first(record: dict) -> dict:
+        return {"success": bool(record["success"]) and len(record["pushes"]) == 1}
+
+    once = [{arm: first(e[arm]) for arm in ("pushnet", "random")} for e in gain["episodes"]]
+    out = {arm: sum(e[arm]["success"] for e in once) for arm in ("pushnet", "random")}
+    out.update(paired_counts(once, "pushnet", "random"))
+    out.update({f"pushes_{arm}": sum(len(e[arm]["pushes"]) for e in gain["episodes"]) for arm in ("pushnet", "random")})
+    out["targets"] = len(gain["episodes"])
+    return out
+
+
+def first_push_table(gains: dict[str, dict]) -> str:
+    """The push-gain check's first pushes (``first_push_counts``) of each PushNet (``{label: push_gain.json}``):
+    targets freed with Wilson 95 % intervals, the paired counts and sign test, the pushes used in all."""
+    from epg.evaluation.stats import wilson
+
+    def freed(k: int, n: int) -> str:
+        lo, hi = wilson(k, n)
+        return f"{k} ({100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}])"
+
+    lines = ["| PushNet | targets | freed by PushNet's first push | freed by a random first push | only by PushNet | "
+             "only by random | sign test p | pushes in all (PushNet / random) | PushNet vs random |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for label, g in gains.items():
+        if not g.get("targets") or "episodes" not in g or not g["episodes"] or "pushnet" not in g["episodes"][0]:
+            lines.append(f"| {label} | - | - | - | - | - | - | - | not run |")
+            continue
+        c = first_push_counts(g)
+        n = c["targets"]
+        lines.append(f"| {label} | {n} | {freed(c['pushnet'], n)} | {freed(c['random'], n)} | {c['pushnet_only']} | "
+                     f"{c['random_only']} | {c['sign_test_p']:.3g} | {c['pushes_pushnet']} / {c['pushes_random']} | "
+                     f"{_verdict(c['pushnet'], c['random'], c['sign_test_p'])} |")
     return "\n".join(lines)

@@ -171,10 +171,37 @@ def test_the_report_tables_each_pushnets_check_against_random_pushes():
     text = pushnet_check_table({"EPG (C6)": epg, "twin": twin, "other": {"steps": 900}, "never": no_push})
     lines = text.splitlines()
     assert lines[2].startswith("| EPG (C6) | 900 | 40 | 32 (80.0 % [65.2, 89.5]) | 27 (67.5 % [52.0, 79.9]) | 8 | 3 |")
-    assert "| 0.227 | ahead |" in lines[2]
+    assert "| 0.227 | level |" in lines[2]  # more freed, but not by more than chance: not called ahead
     assert "| twin | 900 | 40 | 21 (52.5 % " in lines[3] and "| 0.049 | behind |" in lines[3]
     assert lines[4] == "| other | 900 | - | - | - | - | - | - | not run |"
     assert lines[5] == "| never | 0 | - | - | - | - | - | - | not run |"  # push.max=0: no pusher was checked
+
+
+def _episode(pushnet: int | None, random: int | None) -> dict:
+    """A push-gain record: each pusher freed its target after that many pushes (None: not within push.max = 5)."""
+    def arm(k):
+        return {"success": k is not None, "pushes": [(0.0, 0.0, 0.0)] * (5 if k is None else k)}
+    return {"scene": 0, "object": 1, "before": 0.3, "pushnet": arm(pushnet), "random": arm(random)}
+
+
+def test_the_first_push_table_counts_targets_freed_by_one_push_paired_from_the_checks_episodes():
+    """The bandit learns the reward of one push, and five random pushes free most targets (the five-push check
+    saturates): the report also counts, from push_gain.json's episodes, the targets each pusher freed with its
+    first push, paired on the same targets with the sign test, and the pushes each used in all."""
+    from epg.report.evaluation import first_push_counts, first_push_table
+
+    # 10 freed by PushNet's first push and not by random's; 1 the other way; 3 by both; 6 by neither at once
+    episodes = [_episode(1, 3)] * 10 + [_episode(2, 1)] + [_episode(1, 1)] * 3 + [_episode(None, None)] * 6
+    c = first_push_counts({"targets": 20, "episodes": episodes})
+    assert (c["pushnet"], c["random"], c["pushnet_only"], c["random_only"]) == (13, 4, 10, 1)
+    assert c["sign_test_p"] == pytest.approx(2 * (1 + 11) / 2**11)  # 1 of 11 discordant pairs
+    assert (c["pushes_pushnet"], c["pushes_random"]) == (10 + 2 + 3 + 30, 30 + 1 + 3 + 30)
+    lines = first_push_table({"twin": {"targets": 20, "episodes": episodes}, "none": {"targets": 0}}).splitlines()
+    assert lines[2].startswith("| twin | 20 | 13 (65.0 % [")
+    assert "| 10 | 1 | 0.0117 | 45 / 64 | ahead |" in lines[2]
+    assert lines[3] == "| none | - | - | - | - | - | - | - | not run |"
+    level = first_push_counts({"targets": 2, "episodes": [_episode(1, 2), _episode(2, 1)]})
+    assert (level["pushnet_only"], level["random_only"], level["sign_test_p"]) == (1, 1, 1.0)
 
 
 def test_a_new_row_reaches_every_part_of_the_report_from_its_registry_entry(monkeypatch, tmp_path):
