@@ -3,7 +3,9 @@ nets of the default sizes, so that it runs without a trained pipeline (the work 
 trained PushNet chooses changes only which pushes the simulator runs). Prints the steps/s and where the time went.
 
 Run: ``python -m epg.bench.bandit --steps 40`` (``--twin`` for the twins, ``--profile`` for the 25 costliest
-functions).
+functions). Every run prints where a step's time went: PushNet's update (forward and backward on the batch),
+CriticNet's fine-tuning step, PushNet's maps for a greedy choice, and the push with its imagined grasp (simulation,
+GraspNet, CriticNet).
 """
 
 from __future__ import annotations
@@ -55,20 +57,45 @@ def main(argv: list[str] | None = None) -> None:
         env, learner = bandit_env(sim, grasp, pushnet, ps, ms, env_rng, learn_rng)
         critic = CriticFineTuner(criticnet, sim.space, crop, ps.critic_lr, ps.critic_batch_size, ps.replay_size,
                                  critic_rng)
-        prof = cProfile.Profile() if args.profile else None
+        prof = cProfile.Profile()
         t = time.perf_counter()
-        if prof:
-            prof.enable()
+        prof.enable()
         history = train_push(env, learner, critic, ps, sim_s.push_distance_m, act_rng)
-        if prof:
-            prof.disable()
+        prof.disable()
         dt = time.perf_counter() - t
     explored = np.mean([h["explored"] for h in history])
     print(f"{'twin' if args.twin else 'C6'} bandit: {len(history) / dt:.2f} steps/s over {len(history)} steps "
           f"({explored:.0%} exploration steps; GraspNet passes {grasp.graspnet_passes}; {torch.get_num_threads()} "
           f"threads)")
-    if prof:
-        pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
+    stats = pstats.Stats(prof)
+    print(step_breakdown(stats, len(history), dt))
+    if args.profile:
+        stats.sort_stats("cumulative").print_stats(25)
+
+
+PHASES = {  # (file, function) -> phase of a bandit step (the two learners' ``update``: by line, below)
+    ("pushing.py", "push_q_maps"): "PushNet maps for a greedy choice",
+    ("episodes.py", "push"): "push, settle and imagined grasp (sim, GraspNet, CriticNet)",
+}
+
+
+def step_breakdown(stats: pstats.Stats, steps: int, wall_s: float) -> str:
+    """Seconds per step in each phase of ``train_push`` (cumulative times from the profile)."""
+    found: dict[str, float] = {}
+    # PushLearner.update comes before CriticFineTuner.update in push_learner.py
+    updates = sorted((line, ct) for (f, line, fn), (_, _, _, ct, _) in stats.stats.items()
+                     if f.endswith("push_learner.py") and fn == "update")
+    for (_line, ct), name in zip(updates, ("PushNet update (forward + backward on the batch)",
+                                          "CriticNet fine-tuning step"), strict=False):
+        found[name] = ct
+    for (f, _line, fn), (_, _, _, ct, _) in stats.stats.items():
+        name = PHASES.get((f.rsplit("/", 1)[-1], fn))
+        if name:
+            found[name] = found.get(name, 0.0) + ct
+    rest = wall_s - sum(found.values())
+    rows = [f"  {name}: {t / steps:.3f} s/step ({t / wall_s:.0%})" for name, t in found.items()]
+    rows.append(f"  the rest: {rest / steps:.3f} s/step ({rest / wall_s:.0%})")
+    return "\n".join(["where a step's time went:", *rows])
 
 
 if __name__ == "__main__":
