@@ -4,7 +4,8 @@
     python -m epg.bench.push_maps --pushnet other.pt --scenes 6
 
 On held-out scenes of test objects, for up to 6 targets per scene: which push direction the greedy choice over
-candidate pushes takes (a net that always takes one direction has collapsed), the spread of Q within a direction
+candidate pushes takes (a net that always takes one direction has collapsed; for a C_N net also by copy of the
+regular representation: directions the group does not relate), the spread of Q within a direction
 channel against the spread of the channels' means (a net whose within-channel spread is far smaller ignores the
 scene), and the relative error of its Q-maps under an exact 180-degree rotation of the scene (0 for an equivariant
 net; what rotation augmentation should teach a twin).
@@ -33,7 +34,7 @@ def main(argv: list[str] | None = None) -> None:
     torch.set_num_threads(1)
     net, ms = load_checkpoint(args.pushnet)
     net = export_for_inference(net)
-    channels, within, between, rot_err = Counter(), [], [], []
+    channels, within, between, rot_err, means = Counter(), [], [], [], []
     with PushGraspSim(SimSettings(image_size=ms.image_size)) as sim:
         space = sim.space
         for seed in range(args.scenes):
@@ -47,11 +48,19 @@ def main(argv: list[str] | None = None) -> None:
                 q = push_q_maps(net, obs.height_m, obs.label, t)
                 channels[choose_push(q, cands, space, 0.0, np.random.default_rng(0)).index[0]] += 1
                 within.append(float(q.std((1, 2)).mean()))
+                means.append(q.mean((1, 2)))
                 between.append(float(q.mean((1, 2)).std()))
                 q180 = push_q_maps(net, np.rot90(obs.height_m, 2).copy(), np.rot90(obs.label, 2).copy(), t)
                 rot_err.append(float(np.abs(q180 - space.rotate_push_map(q, 180.0)).mean() / np.abs(q).mean()))
     n = sum(channels.values())
-    print(f"{args.pushnet}: {n} targets; greedy push channels (count): {channels.most_common(6)}")
+    print(f"{args.pushnet}: {n} targets; greedy push channels (count): {channels.most_common()}")
+    # channel k = r * copies + copy (epg/models/pushnet.py): in a C_N net the copies are the directions that no
+    # rotation of the group maps onto each other (0, 20 and 40 degrees in each 60-degree sector for C6)
+    copies = space.n_push // ms.group_order if ms.equivariant else 1
+    if copies > 1:
+        by_copy = Counter(k % copies for k in channels.elements())
+        print(f"  greedy choices by copy (k mod {copies}): {[by_copy.get(c, 0) for c in range(copies)]}; mean Q by "
+              f"copy: {[round(float(np.mean(np.stack(means)[:, c::copies])), 3) for c in range(copies)]}")
     print(f"  Q spread within a channel {np.mean(within):.3f}, of the channels' means {np.mean(between):.3f}")
     print(f"  relative error under a 180-degree scene rotation: {np.mean(rot_err):.3f}")
 
