@@ -209,9 +209,9 @@ def main(argv: list[str] | None = None) -> None:
         "",
         pushnet_check_table(_push_checks(registry, every_metrics)),
         "",
-        "The bandit learns the reward of *one* push, and `push.max` random pushes free most of these targets, so "
-        "the counts above saturate. The same episodes, counting only the targets freed by each pusher's first "
-        "push (paired on the same targets), and every push each used:",
+        "The bandit learns the reward of *one* push, and up to `push.max` random pushes can free most of these "
+        "targets, so the counts above can saturate. The same episodes, counting only the targets freed by each "
+        "pusher's first push (paired on the same targets), and every push each used:",
         "",
         first_push_table(_push_gains(registry, reports)),
         "",
@@ -338,11 +338,11 @@ def _push_checks(registry: dict, metrics: dict) -> dict:
 
 
 def _push_gains(registry: dict, reports: Path) -> dict:
-    """{label: push_gain.json} of every row's PushNet check."""
+    """{label: push_gain.json} of every row's PushNet check ({} where its stage has not run: "not run")."""
     out = {}
     for label, stage in _push_check_stages(registry).items():
-        f = next(f for f in stage.reports if f.endswith("/push_gain.json"))
-        out[label] = read_json(reports / Path(f).relative_to("reports"), f"run `dvc repro {stage.name}`")
+        path = reports / Path(next(f for f in stage.reports if f.endswith("/push_gain.json"))).relative_to("reports")
+        out[label] = read_json(path, f"run `dvc repro {stage.name}`") if path.exists() else {}
     return out
 
 

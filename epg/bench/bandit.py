@@ -15,6 +15,7 @@ import cProfile
 import dataclasses
 import pstats
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -89,13 +90,14 @@ def step_breakdown(stats: pstats.Stats, steps: int, wall_s: float) -> str:
                                           "CriticNet fine-tuning step"), strict=False):
         found[name] = ct
     for (f, _line, fn), (_, _, _, ct, _) in stats.stats.items():
-        name = PHASES.get((f.rsplit("/", 1)[-1], fn))
+        name = PHASES.get((Path(f).name, fn))
         if name:
             found[name] = found.get(name, 0.0) + ct
+    steps = max(steps, 1)
     rest = wall_s - sum(found.values())
     rows = [f"  {name}: {t / steps:.3f} s/step ({t / wall_s:.0%})" for name, t in found.items()]
     rows.append(f"  the rest: {rest / steps:.3f} s/step ({rest / wall_s:.0%})")
-    return "\n".join(["where a step's time went:", *rows])
+    return "\n".join(["where a step's time went (under cProfile, which slows Python-heavy parts a little):", *rows])
 
 
 if __name__ == "__main__":

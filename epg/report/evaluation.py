@@ -247,7 +247,7 @@ def first_push_table(gains: dict[str, dict]) -> str:
              "only by random | sign test p | pushes in all (PushNet / random) | PushNet vs random |",
              "|---|---|---|---|---|---|---|---|---|"]
     for label, g in gains.items():
-        if not g.get("targets") or "episodes" not in g or not g["episodes"] or "pushnet" not in g["episodes"][0]:
+        if not g.get("targets") or not g.get("episodes") or not {"pushnet", "random"} <= set(g["episodes"][0]):
             lines.append(f"| {label} | - | - | - | - | - | - | - | not run |")
             continue
         c = first_push_counts(g)

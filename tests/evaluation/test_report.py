@@ -210,6 +210,7 @@ def test_a_new_row_reaches_every_part_of_the_report_from_its_registry_entry(monk
     from epg.methods import baselines as family
     from epg.methods import find
     from epg.methods.spec import Stage
+    from epg.report.evaluation import first_push_table
     from pipeline import report
 
     stage = Stage("train_my_method", "pipeline.train_baseline", (), ("baselines",),
@@ -229,6 +230,11 @@ def test_a_new_row_reaches_every_part_of_the_report_from_its_registry_entry(monk
     assert notes.index("Xu et al. 2021") < notes.index("My method") < notes.index("Wang et al. 2022")
     assert "my_method" in report.failed_rows(registry, metrics)
     assert report._push_checks(registry, metrics)["my PushNet"]["eval_targets"] == 4
+    assert report._push_gains(registry, tmp_path)["my PushNet"] == {}  # its stage has not run: "not run"
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "push_gain.json").write_text(json.dumps({"targets": 1, "episodes": [_episode(1, None)]}))
+    first = first_push_table(report._push_gains(registry, tmp_path)).splitlines()
+    assert any(line.startswith("| my PushNet | 1 | 1 (100.0 % [") for line in first)
     pics = tmp_path / "evaluate" / "my_method" / "goal" / "pictures"
     pics.mkdir(parents=True)
     (pics / "my_method_1.png").write_bytes(b"")
