@@ -15,7 +15,6 @@ import cProfile
 import dataclasses
 import pstats
 import time
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -25,7 +24,7 @@ from epg.policy.grasp_module import EPGGraspModule
 from epg.sim.config import SimSettings
 from epg.sim.env import PushGraspSim
 from epg.train.bandit import bandit_env, new_bandit
-from epg.train.push_learner import CriticFineTuner
+from epg.train.push_learner import CriticFineTuner, PushLearner
 from epg.train.push_settings import PushSettings
 from epg.train.push_train import train_push
 from epg.train.settings import CriticTrainSettings
@@ -74,25 +73,22 @@ def main(argv: list[str] | None = None) -> None:
         stats.sort_stats("cumulative").print_stats(25)
 
 
-PHASES = {  # (file, function) -> phase of a bandit step (the two learners' ``update``: by line, below)
-    ("pushing.py", "push_q_maps"): "PushNet maps for a greedy choice",
-    ("episodes.py", "push"): "push, settle and imagined grasp (sim, GraspNet, CriticNet)",
-}
+def _phases() -> dict[tuple[str, int, str], str]:
+    """(file, first line, function) as cProfile keys them -> the phase of a bandit step."""
+    from epg.policy.episodes import PushEpisodes
+    from epg.policy.pushing import push_q_maps
+
+    named = {PushLearner.update: "PushNet update (forward + backward on the batch)",
+             CriticFineTuner.update: "CriticNet fine-tuning step",
+             push_q_maps: "PushNet maps for a greedy choice",
+             PushEpisodes.push: "push, settle and imagined grasp (sim, GraspNet, CriticNet)"}
+    return {(f.__code__.co_filename, f.__code__.co_firstlineno, f.__code__.co_name): name for f, name in named.items()}
 
 
 def step_breakdown(stats: pstats.Stats, steps: int, wall_s: float) -> str:
     """Seconds per step in each phase of ``train_push`` (cumulative times from the profile)."""
-    found: dict[str, float] = {}
-    # PushLearner.update comes before CriticFineTuner.update in push_learner.py
-    updates = sorted((line, ct) for (f, line, fn), (_, _, _, ct, _) in stats.stats.items()
-                     if f.endswith("push_learner.py") and fn == "update")
-    for (_line, ct), name in zip(updates, ("PushNet update (forward + backward on the batch)",
-                                          "CriticNet fine-tuning step"), strict=False):
-        found[name] = ct
-    for (f, _line, fn), (_, _, _, ct, _) in stats.stats.items():
-        name = PHASES.get((Path(f).name, fn))
-        if name:
-            found[name] = found.get(name, 0.0) + ct
+    phases = _phases()
+    found = {phases[key]: ct for key, (_, _, _, ct, _) in stats.stats.items() if key in phases}
     steps = max(steps, 1)
     rest = wall_s - sum(found.values())
     rows = [f"  {name}: {t / steps:.3f} s/step ({t / wall_s:.0%})" for name, t in found.items()]

@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> None:
                 channels[choose_push(q, cands, space, 0.0, np.random.default_rng(0)).index[0]] += 1
                 within.append(float(q.std((1, 2)).mean()))
                 means.append(q.mean((1, 2)))
-                between.append(float(q.mean((1, 2)).std()))
+                between.append(float(means[-1].std()))
                 q180 = push_q_maps(net, np.rot90(obs.height_m, 2).copy(), np.rot90(obs.label, 2).copy(), t)
                 rot_err.append(float(np.abs(q180 - space.rotate_push_map(q, 180.0)).mean() / np.abs(q).mean()))
     n = sum(channels.values())
@@ -58,9 +58,9 @@ def main(argv: list[str] | None = None) -> None:
     # rotation of the group maps onto each other (0, 20 and 40 degrees in each 60-degree sector for C6)
     copies = space.n_push // ms.group_order if ms.equivariant else 1
     if copies > 1:
-        by_copy = Counter(k % copies for k in channels.elements())
+        by_copy, m = Counter(k % copies for k in channels.elements()), np.stack(means)
         print(f"  greedy choices by copy (k mod {copies}): {[by_copy.get(c, 0) for c in range(copies)]}; mean Q by "
-              f"copy: {[round(float(np.mean(np.stack(means)[:, c::copies])), 3) for c in range(copies)]}")
+              f"copy: {[round(float(m[:, c::copies].mean()), 3) for c in range(copies)]}")
     print(f"  Q spread within a channel {np.mean(within):.3f}, of the channels' means {np.mean(between):.3f}")
     print(f"  relative error under a 180-degree scene rotation: {np.mean(rot_err):.3f}")
 

@@ -188,12 +188,8 @@ def pushnet_check_table(checks: dict[str, dict]) -> str:
     """train_push's push-gain check of each PushNet (``{label: the stage's metrics}``): targets freed by PushNet's
     pushes and by random candidate pushes from the same states, Wilson 95 % intervals, the targets only one of
     them freed and the two-sided sign test on those; "ahead" or "behind" only where that test gives p < 0.05."""
-    from epg.evaluation.stats import wilson
-
     def freed(m: dict, arm: str) -> str:
-        k, n = m[f"eval_successes_{arm}"], m["eval_targets"]
-        lo, hi = wilson(k, n)
-        return f"{k} ({100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}])"
+        return _freed(m[f"eval_successes_{arm}"], m["eval_targets"])
 
     lines = ["| PushNet | bandit steps | targets | freed by PushNet | freed by random pushes | only by PushNet | "
              "only by random | sign test p | PushNet vs random |", "|---|---|---|---|---|---|---|---|---|"]
@@ -207,6 +203,14 @@ def pushnet_check_table(checks: dict[str, dict]) -> str:
                      f"{freed(m, 'random')} | {m['eval_pushnet_only']} | {m['eval_random_only']} | "
                      f"{m['eval_sign_test_p']:.3g} | {verdict} |")
     return "\n".join(lines)
+
+
+def _freed(k: int, n: int) -> str:
+    """``k`` of ``n`` targets freed, with the rate and its Wilson 95 % interval."""
+    from epg.evaluation.stats import wilson
+
+    lo, hi = wilson(k, n)
+    return f"{k} ({100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}])"
 
 
 def _verdict(a: int, b: int, p: float, alpha: float = 0.05) -> str:
@@ -237,12 +241,6 @@ def first_push_counts(gain: dict) -> dict:
 def first_push_table(gains: dict[str, dict]) -> str:
     """The push-gain check's first pushes (``first_push_counts``) of each PushNet (``{label: push_gain.json}``):
     targets freed with Wilson 95 % intervals, the paired counts and sign test, the pushes used in all."""
-    from epg.evaluation.stats import wilson
-
-    def freed(k: int, n: int) -> str:
-        lo, hi = wilson(k, n)
-        return f"{k} ({100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}])"
-
     lines = ["| PushNet | targets | freed by PushNet's first push | freed by a random first push | only by PushNet | "
              "only by random | sign test p | pushes in all (PushNet / random) | PushNet vs random |",
              "|---|---|---|---|---|---|---|---|---|"]
@@ -252,7 +250,7 @@ def first_push_table(gains: dict[str, dict]) -> str:
             continue
         c = first_push_counts(g)
         n = c["targets"]
-        lines.append(f"| {label} | {n} | {freed(c['pushnet'], n)} | {freed(c['random'], n)} | {c['pushnet_only']} | "
+        lines.append(f"| {label} | {n} | {_freed(c['pushnet'], n)} | {_freed(c['random'], n)} | {c['pushnet_only']} | "
                      f"{c['random_only']} | {c['sign_test_p']:.3g} | {c['pushes_pushnet']} / {c['pushes_random']} | "
                      f"{_verdict(c['pushnet'], c['random'], c['sign_test_p'])} |")
     return "\n".join(lines)
