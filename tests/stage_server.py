@@ -13,10 +13,15 @@ output)}, answered on the server's original stdout by two JSON lines: the child'
 code (negative: killed by that signal). The server ends when its stdin closes.
 """
 
+import atexit
+import gc
+import io
 import json
 import os
 import runpy
+import signal
 import sys
+import threading
 import types
 
 sys.path[0] = os.getcwd()  # as `python -m` has it (not this file's folder)
@@ -54,7 +59,7 @@ def _serve():
 
 def _become(cmd: dict) -> None:
     """In the child: the command's file descriptors, directory and environment, then run it as ``__main__``. An
-    exception or SystemExit leaves through the interpreter's own exit, as from `python ...`."""
+    exception or SystemExit propagates to ``_run``, which ends the child as `python ...` ends."""
     _reply.close()
     os.dup2(os.open(os.devnull, os.O_RDONLY), 0)
     for fd, path in ((1, cmd["stdout"]), (2, cmd["stderr"])):
@@ -78,7 +83,60 @@ def _become(cmd: dict) -> None:
         exec(compile(cmd["code"], "<string>", "exec"), main.__dict__)
 
 
+def _exit_code(code) -> int:
+    """The exit status `python` gives ``SystemExit(code)`` (printing a message that is not a number)."""
+    if code is None:
+        return 0
+    if isinstance(code, int):
+        return code & 0xFF
+    print(code, file=sys.stderr)
+    return 1
+
+
+def _end(status: int) -> None:
+    """Leave the child as the interpreter's exit would, without its teardown of every module.
+
+    That teardown (freeing torch's, escnn's, lightning's module state) took 1.9 s per command on 2 cores, more
+    than most commands themselves. What a command can notice of an exit is kept: the non-daemon threads are
+    waited for, the atexit handlers run, and every open file and stream is flushed (a file left open is written
+    out, as its finaliser would). ``multiprocessing`` ends its forked children with ``os._exit`` the same way."""
+    threading._shutdown()
+    atexit._run_exitfuncs()
+    for obj in gc.get_objects():
+        if isinstance(obj, io.IOBase):
+            try:
+                if not obj.closed and obj.writable():
+                    obj.flush()
+            except (OSError, ValueError):  # a pipe closed by its reader, a detached wrapper: as at exit
+                pass
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(status)
+
+
+def _run(command: dict) -> None:
+    try:
+        _become(command)
+        status = 0
+    except SystemExit as e:
+        status = _exit_code(e.code)
+    except KeyboardInterrupt:  # as `python`: the traceback, then death by SIGINT
+        sys.excepthook(*sys.exc_info())
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.kill(os.getpid(), signal.SIGINT)
+        status = 1
+    except BaseException:
+        sys.excepthook(*sys.exc_info())
+        status = 1
+    _end(status)
+
+
 if __name__ == "__main__":
     command = _serve()
     if command is not None:
-        _become(command)
+        _run(command)
