@@ -14,7 +14,7 @@ baselines:
   max_objects: 15
   max_pushes: 5
   min_objects: 5
-  mixed_push_steps: 900
+  mixed_push_steps: 600
   push_fraction: 0.3
   push_gain_margin: 0.1
   replay_size: 500
@@ -109,9 +109,12 @@ profile: default
 push:
   accelerator: auto
   batch_size: 2
+  calibration_max_objects: 25
+  calibration_min_objects: 10
+  calibration_targets: 150
   critic_batch_size: 8
   critic_lr: 1.0e-05
-  epsilon_decay_steps: 600
+  epsilon_decay_steps: 400
   epsilon_end: 0.05
   epsilon_start: 0.5
   eval_objects:
@@ -127,9 +130,10 @@ push:
   reach_m: 0.12
   replay_size: 500
   seed: 0
-  steps: 900
+  steps: 600
   tau: 0.8
   threads: 2
+  twin_batch_size: 8
   twin_rotations: 1
   workers: 0
 sim:
