@@ -14,8 +14,7 @@ code (negative: killed by that signal). The server ends when its stdin closes.
 """
 
 import atexit
-import gc
-import io
+import ctypes
 import json
 import os
 import runpy
@@ -37,6 +36,9 @@ import pybullet  # noqa: E402, F401
 import torch  # noqa: E402, F401
 import yaml  # noqa: E402, F401
 import zarr  # noqa: E402, F401
+
+_PRELOADED = set(sys.modules)  # what the children share; what a command imports beyond it is finalised at its end
+_SELF = sys.modules[__name__]  # this server (``__main__`` again once runpy has run a command): never cleared
 
 
 def _serve():
@@ -84,56 +86,68 @@ def _become(cmd: dict) -> None:
 
 
 def _exit_code(code) -> int:
-    """The exit status `python` gives ``SystemExit(code)`` (printing a message that is not a number)."""
+    """The exit status `python` gives ``SystemExit(code)``, printing a message that is not a number, as CPython's
+    handle_system_exit does (an int outside a C long is -1, so 255)."""
     if code is None:
         return 0
     if isinstance(code, int):
-        return code & 0xFF
+        return code & 0xFF if -2**63 <= code < 2**63 else 255
     print(code, file=sys.stderr)
     return 1
 
 
-def _end(status: int) -> None:
-    """Leave the child as the interpreter's exit would, without its teardown of every module.
+def _end(status: int, kill_with: int | None = None) -> None:
+    """Leave the child as the interpreter's exit would, without its teardown of the pre-imported libraries.
 
     That teardown (freeing torch's, escnn's, lightning's module state) took 1.9 s per command on 2 cores, more
-    than most commands themselves. What a command can notice of an exit is kept: the non-daemon threads are
-    waited for, the atexit handlers run, and every open file and stream is flushed (a file left open is written
-    out, as its finaliser would). ``multiprocessing`` ends its forked children with ``os._exit`` the same way."""
-    threading._shutdown()
-    atexit._run_exitfuncs()
-    for obj in gc.get_objects():
-        if isinstance(obj, io.IOBase):
+    than most commands themselves. What a command can notice of an exit is kept, in CPython's order: the non-daemon
+    threads are waited for, the atexit handlers run, then the modules the command imported (and its ``__main__``)
+    are cleared, so that what only they held is finalised (a file left open is flushed and closed, a gzip file
+    gets its trailer), C stdio is flushed, and a failed flush of stdout exits 120. Not done: finalising what the
+    pre-imported libraries hold, and collecting reference cycles (a full ``gc.collect()`` over their objects costs
+    about 1 s). ``kill_with``: the signal to die by afterwards (an uncaught KeyboardInterrupt: SIGINT).
+    ``multiprocessing`` ends its forked children with ``os._exit`` the same way."""
+    try:
+        threading._shutdown()
+        atexit._run_exitfuncs()
+        # as CPython's finalisation: __main__ first, then the other modules, the last imported first (a finaliser
+        # still finds the modules it needs)
+        added = [m for n, m in sys.modules.items() if n not in _PRELOADED]
+        for module in [sys.modules.get("__main__"), *reversed(added)]:
+            if module is not None and module is not _SELF:
+                try:
+                    module.__dict__.clear()
+                except Exception:  # noqa: BLE001 - a module object of an odd kind: left as it is
+                    pass
+        for stream in (sys.stdout, sys.stderr):
             try:
-                if not obj.closed and obj.writable():
-                    obj.flush()
-            except (OSError, ValueError):  # a pipe closed by its reader, a detached wrapper: as at exit
+                stream.flush()
+            except (OSError, ValueError):
+                status = 120 if status == 0 and stream is sys.stdout else status
+            except Exception:  # noqa: BLE001 - a stream the command replaced (None, a closed object)
                 pass
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):
-            pass
-    os._exit(status)
+        ctypes.CDLL(None).fflush(None)  # what C code (pybullet's banner, C++ logs) left in stdio's buffers
+        if kill_with is not None:
+            signal.signal(kill_with, signal.SIG_DFL)
+            os.kill(os.getpid(), kill_with)
+    finally:
+        os._exit(status)
 
 
 def _run(command: dict) -> None:
+    kill_with = None
     try:
         _become(command)
         status = 0
     except SystemExit as e:
         status = _exit_code(e.code)
-    except KeyboardInterrupt:  # as `python`: the traceback, then death by SIGINT
+    except KeyboardInterrupt:  # as `python`: the traceback, the exit's work, then death by SIGINT
         sys.excepthook(*sys.exc_info())
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os.kill(os.getpid(), signal.SIGINT)
-        status = 1
+        status, kill_with = 1, signal.SIGINT
     except BaseException:
         sys.excepthook(*sys.exc_info())
         status = 1
-    _end(status)
+    _end(status, kill_with)
 
 
 if __name__ == "__main__":

@@ -35,3 +35,35 @@ def test_what_a_command_left_buffered_or_registered_is_still_done_at_exit(python
     assert r.stdout == "no newline, buffered thread done"
     assert "atexit ran" in r.stderr
     assert out.read_text() == "written, never closed"
+
+
+@pytest.mark.parametrize(("code", "rc"), [("import sys; sys.exit(-1)", 255), ("import sys; sys.exit(2**64)", 255),
+                                          ("import sys; sys.exit(256 + 7)", 7)])
+def test_exit_codes_outside_a_byte_wrap_as_in_cpython(python, code, rc):
+    assert python("-c", code).returncode == rc
+
+
+def test_a_failing_atexit_handler_is_reported_and_the_status_kept(python):
+    r = python("-c", "import atexit, sys\natexit.register(lambda: 1 / 0)\nsys.exit(4)")
+    assert r.returncode == 4 and "ZeroDivisionError" in r.stderr
+
+
+def test_an_interrupted_command_still_runs_its_exit_and_dies_by_sigint(python):
+    r = python("-c", "import atexit, sys\natexit.register(lambda: print('atexit ran', file=sys.stderr))\n"
+                     "raise KeyboardInterrupt")
+    assert r.returncode == -2 and "atexit ran" in r.stderr and "KeyboardInterrupt" in r.stderr
+
+
+def test_a_gzip_file_left_open_gets_its_trailer_and_a_module_scripts_output_arrives(python, tmp_path):
+    import gzip
+
+    out = tmp_path / "left_open.gz"
+    r = python("-c", f"import gzip\nf = gzip.open({str(out)!r}, 'wt'); f.write('all of it')\n"
+                     "import ctypes; ctypes.CDLL(None).printf(b'from C\\n')")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert gzip.open(out, "rt").read() == "all of it"
+    assert "from C" in r.stdout
+    script = tmp_path / "script.py"
+    script.write_text("print('from a script', end='')\n")
+    r = python(str(script))
+    assert r.returncode == 0 and r.stdout == "from a script"
