@@ -15,6 +15,7 @@ so that a number is never read without where it came from.
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import os
 import platform
@@ -27,27 +28,43 @@ from pathlib import Path
 
 from epg.tools.closure import ROOT
 
-RUNNING = re.compile(r"Running stage '([^']+)'")
-SKIPPED = re.compile(r"Stage '([^']+)' didn't change, skipping")
+# DVC 3's lines (dvc/repo/reproduce.py, dvc/stage/cache.py, dvc/dvcfile.py), matched on the whole stripped line
+RUNNING = re.compile(r"^Running stage '([^']+)':$")
+SKIPPED = re.compile(r"^Stage '([^']+)' didn't change, skipping$")
+CACHED = re.compile(r"^Stage '([^']+)' is cached - skipping run, checking out outputs$")
+LOCKED = re.compile(r"^Updating lock file '[^']+'$")
 
 
 @dataclass
 class StageClock:
-    """Stage times from the lines of a `dvc repro` run; ``line(text, t)`` with ``t`` in seconds since the start."""
+    """Stage times from the lines of a `dvc repro` run; ``line(text, t)`` with ``t`` in seconds since the start.
+
+    A stage runs from its "Running stage" line to its lock update (or, failing one, the next stage line or the
+    end); what DVC does between stages (checking the next stage's deps, the run cache, checking out cached
+    outputs) is the run's total minus the stages' sum."""
 
     stages: list[dict] = field(default_factory=list)
     _open: dict | None = None
 
     def line(self, text: str, t: float) -> None:
-        if m := RUNNING.search(text):
+        text = text.strip()
+        if m := RUNNING.match(text):
             self._close(t)
             self._open = {"stage": m.group(1), "started_s": round(t, 1)}
             self.stages.append(self._open)
-        elif m := SKIPPED.search(text):
+        elif LOCKED.match(text):
+            self._close(t)
+        elif m := SKIPPED.match(text):
             self._close(t)
             self.stages.append({"stage": m.group(1), "skipped": True})
+        elif m := CACHED.match(text):
+            self._close(t)
+            self.stages.append({"stage": m.group(1), "cached": True})
 
-    def finish(self, t: float) -> None:
+    def finish(self, t: float, failed: bool = False) -> None:
+        """Close the stage still open at the end; ``failed``: the run's exit was not 0, so that stage failed."""
+        if failed and self._open is not None:
+            self._open["failed"] = True
         self._close(t)
 
     def _close(self, t: float) -> None:
@@ -78,15 +95,22 @@ def _profile(params: Path) -> str:
     return m.group(1) if m else "?"
 
 
-def record(clock: StageClock, total_s: float, rc: int, command: list[str], started_utc: str) -> dict:
+def provenance() -> dict:
+    """Where a run's numbers come from, read before it starts (a run rewrites dvc.lock and reports/)."""
+    status = _git("status", "--porcelain")
+    return {"commit": _git("rev-parse", "--short", "HEAD"), "uncommitted_changes": None if status == "?" else
+            bool(status), "profile": _profile(ROOT / "params.yaml"), "cpus": os.cpu_count(), "cpu": _cpu_model()}
+
+
+def record(clock: StageClock, total_s: float, rc: int, command: list[str], started_utc: str,
+           where: dict) -> dict:
     ran = [s for s in clock.stages if "wall_s" in s]
+    stage_sum = sum(s["wall_s"] for s in ran)
     return {"command": " ".join(command), "started_utc": started_utc, "returncode": rc,
             "total_s": round(total_s, 1), "stages_run": len(ran),
-            "stages_skipped": sum(1 for s in clock.stages if s.get("skipped")),
-            "stage_s_sum": round(sum(s["wall_s"] for s in ran), 1),
-            "commit": _git("rev-parse", "--short", "HEAD"), "uncommitted_changes": bool(_git("status", "--porcelain")),
-            "profile": _profile(ROOT / "params.yaml"), "cpus": os.cpu_count(), "cpu": _cpu_model(),
-            "stages": clock.stages}
+            "stages_skipped": sum(1 for s in clock.stages if s.get("skipped") or s.get("cached")),
+            "stage_s_sum": round(stage_sum, 1), "dvc_between_stages_s": round(total_s - stage_sum, 1),
+            **where, "stages": clock.stages}
 
 
 def markdown(doc: dict) -> str:
@@ -97,14 +121,16 @@ def markdown(doc: dict) -> str:
              f"{' (with uncommitted changes)' if doc['uncommitted_changes'] else ''}, profile `{doc['profile']}`, "
              f"on {doc['cpus']} cores ({doc['cpu']}); exit code {doc['returncode']}.", "",
              f"**Whole run: {doc['total_s'] / 60:.1f} min** ({doc['stages_run']} stages run, "
-             f"{doc['stages_skipped']} unchanged and skipped). A stage's time is from DVC starting it to the next "
-             "stage: its command's whole process (imports, training, checks) and DVC's hashing of its outputs.", "",
+             f"{doc['stages_skipped']} unchanged and skipped). A stage's time is from DVC starting it to its lock "
+             "update: its command's whole process (imports, training, checks) and DVC's hashing of its outputs; "
+             f"DVC's checks between stages took {doc['dvc_between_stages_s'] / 60:.1f} min.", "",
              "| stage | min | share |", "|---|---|---|"]
     for s in doc["stages"]:
-        if s.get("skipped"):
-            lines.append(f"| {s['stage']} | skipped (unchanged) | |")
+        if s.get("skipped") or s.get("cached"):
+            lines.append(f"| {s['stage']} | {'skipped (unchanged)' if s.get('skipped') else 'from the run cache'} | |")
         elif "wall_s" in s:
-            lines.append(f"| {s['stage']} | {s['wall_s'] / 60:.1f} | {100 * s['wall_s'] / total:.0f} % |")
+            lines.append(f"| {s['stage']}{' (failed)' if s.get('failed') else ''} | {s['wall_s'] / 60:.1f} | "
+                         f"{100 * s['wall_s'] / total:.0f} % |")
     return "\n".join(lines) + "\n"
 
 
@@ -114,17 +140,22 @@ def write(doc: dict, out: Path) -> None:
     out.with_suffix(".md").write_text(markdown(doc))
 
 
-def from_log(path: Path) -> tuple[StageClock, float]:
-    """Stage times from a saved log whose lines start with seconds since the run's start (``123s ...``), as
-    ``--log`` writes them."""
-    clock, last = StageClock(), 0.0
+HEADER = "# time_repro "
+
+
+def from_log(path: Path) -> tuple[StageClock, float, dict]:
+    """Stage times from a log written by ``--log``: a header line with the run's provenance and exit code, then
+    DVC's lines, each prefixed with seconds since the run's start (``123.4s ...``)."""
+    clock, last, head = StageClock(), 0.0, {}
     for text in path.read_text().splitlines():
-        m = re.match(r"\s*(\d+(?:\.\d+)?)s\s(.*)", text)
-        if m:
+        if text.startswith(HEADER):
+            head = json.loads(text[len(HEADER):])
+        elif m := re.match(r"\s*(\d+(?:\.\d+)?)s\s(.*)", text):
             last = float(m.group(1))
             clock.line(m.group(2), last)
-    clock.finish(last)
-    return clock, last
+    rc = head.get("returncode")
+    clock.finish(last, failed=bool(rc))
+    return clock, last, head
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -137,31 +168,46 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--from-log", type=Path, default=None, help="tabulate a log written by --log instead of running")
     args = ap.parse_args(ours)
     command = ["dvc", "repro", *dvc_args]
-    started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     if args.from_log:
         if not args.from_log.exists():
             raise SystemExit(f"--from-log {args.from_log}: no such file")
-        clock, total = from_log(args.from_log)
-        write(record(clock, total, 0, ["(from log)", str(args.from_log)], "?"), args.out)
+        clock, total, head = from_log(args.from_log)
+        if not head:
+            raise SystemExit(f"--from-log {args.from_log}: no '{HEADER.strip()}' header line; was it written by --log?")
+        where = {k: head.get(k, "?") for k in ("commit", "uncommitted_changes", "profile", "cpus", "cpu")}
+        write(record(clock, total, head.get("returncode", -1), head.get("command", "dvc repro").split(),
+                     head.get("started_utc", "?"), where), args.out)
         return
-    clock, t0 = StageClock(), time.monotonic()
+    where, started = provenance(), time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    clock, t0, rc = StageClock(), time.monotonic(), -1
     log = args.log.open("w") if args.log else None
-    # DVC's own output goes through unchanged (its progress bars and the stages' output)
-    proc = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
-    for text in proc.stdout:
-        t = time.monotonic() - t0
-        sys.stdout.write(text)
-        clock.line(text, t)
-        if log:
-            log.write(f"{t:.1f}s {text}")
-            log.flush()
-    rc = proc.wait()
-    total = time.monotonic() - t0
-    clock.finish(total)
     if log:
-        log.close()
-    doc = record(clock, total, rc, command, started)
-    write(doc, args.out)
+        log.write(HEADER + json.dumps({"command": " ".join(command), "started_utc": started, **where}) + "\n")
+    # DVC's output and the stages' go through as they come: unbuffered children, carriage returns (progress bars)
+    # kept as they are (newline="": a line ends at \r, \n or \r\n and keeps its ending)
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env)
+    try:
+        for text in io.TextIOWrapper(proc.stdout, encoding="utf-8", errors="replace", newline=""):
+            t = time.monotonic() - t0
+            sys.stdout.write(text)
+            sys.stdout.flush()
+            clock.line(text, t)
+            if log and text.endswith("\n"):  # the log keeps whole lines only, not each refresh of a bar
+                log.write(f"{t:.1f}s {text}")
+        rc = proc.wait()
+    finally:  # an interrupted run (Ctrl-C) still leaves its record, marked with the exit code it got
+        if proc.poll() is None:
+            proc.terminate()
+            rc = proc.wait()
+        total = time.monotonic() - t0
+        clock.finish(total, failed=rc != 0)
+        doc = record(clock, total, rc, command, started, where)
+        write(doc, args.out)
+        if log:
+            end = {"returncode": rc, "command": " ".join(command), "started_utc": started, **where}
+            log.write(HEADER + json.dumps(end) + "\n")
+            log.close()
     print(f"[time_repro] whole run {total / 60:.1f} min, {doc['stages_run']} stages run: {args.out.with_suffix('.md')}")
     if rc:
         raise SystemExit(rc)
