@@ -4,12 +4,12 @@
     python -m epg.tools.time_repro -- train_push -f   # arguments after -- go to dvc repro
     python -m epg.tools.time_repro --from-log run.log # the table of a run whose output was saved to a file
 
-A stage's time runs from DVC's "Running stage 'x'" line to the next stage line (or the end of the run), so it holds
-everything the stage's command does: imports, checkpoint loads, training, its checks, its exit; DVC's hashing of
-the stage's outputs is in it too. Skipped stages (unchanged) are listed with no time. The stages' own
-``train_wall_s`` / ``wall_s`` metrics count their main loop only; this is what a user waits for. The files record
-the commit (and whether the workspace had uncommitted changes), the profile, the machine's CPU and its core count,
-so that a number is never read without where it came from.
+A stage's time runs from DVC's "Running stage 'x'" line to its lock update (or the next stage line, or the end of
+the run), so it holds everything the stage's command does: imports, checkpoint loads, training, its checks, its
+exit; DVC's hashing of the stage's outputs is in it too. Skipped and run-cache stages are listed with no time.
+The stages' own ``train_wall_s`` / ``wall_s`` metrics count their main loop only; this is what a user waits for.
+The files record the commit (and whether code or settings differed from it), the profile, the machine's CPU and
+its core count, so that a number is never read without where it came from.
 """
 
 from __future__ import annotations
@@ -83,23 +83,18 @@ def _cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-def _git(*args: str) -> str:
-    r = subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True)
-    return r.stdout.strip() if r.returncode == 0 else "?"
-
-
-def _profile(params: Path) -> str:
-    if not params.exists():
-        return "?"
-    m = re.search(r"^profile:\s*(\S+)", params.read_text(), re.M)
-    return m.group(1) if m else "?"
-
-
 def provenance() -> dict:
-    """Where a run's numbers come from, read before it starts (a run rewrites dvc.lock and reports/)."""
-    status = _git("status", "--porcelain")
-    return {"commit": _git("rev-parse", "--short", "HEAD"), "uncommitted_changes": None if status == "?" else
-            bool(status), "profile": _profile(ROOT / "params.yaml"), "cpus": os.cpu_count(), "cpu": _cpu_model()}
+    """Where a run's numbers come from, read before it starts: the commit as the report states it (marked when code
+    or settings differ from it; ``pipeline.report``), the profile of ``params.yaml``, the CPU and its cores."""
+    from pipeline.params import load_params
+    from pipeline.report import _revision
+
+    rev = _revision()
+    marked = rev.endswith(" with uncommitted changes")
+    params = ROOT / "params.yaml"
+    return {"commit": rev.removesuffix(" with uncommitted changes"), "uncommitted_changes": marked,
+            "profile": load_params(params).get("profile", "?") if params.exists() else "?",
+            "cpus": os.cpu_count(), "cpu": _cpu_model()}
 
 
 def record(clock: StageClock, total_s: float, rc: int, command: list[str], started_utc: str,
