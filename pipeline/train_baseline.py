@@ -82,8 +82,8 @@ def _gate(sim, nets: BaselineNets, bs: BaselineSettings, method: str) -> tuple[d
         how = (f"fitted chance of success there {m['threshold_fitted_chance']:.2f}, {m['threshold_trials']} trials "
                f"at or above it")
     else:
-        how = (f"no score reached a fitted chance of {bs.calibration_success}: the best-fitted level, chance "
-               f"{m['threshold_fitted_chance']:.2f}, {m['threshold_trials']} trials at or above it")
+        how = (f"no score reached a fitted chance of {bs.calibration_success}: the highest score with "
+               f"{m['threshold_trials']} trials at or above it, chance {m['threshold_fitted_chance']:.2f}")
     print(f"[train_baseline] gate on {m['gate_targets']} held-out training goals: greedy "
           f"{m['gate_greedy_success']:.3f} [{m['gate_greedy_ci'][0]:.3f}, {m['gate_greedy_ci'][1]:.3f}] vs random "
           f"{m['gate_random_success']:.3f} [{m['gate_random_ci'][0]:.3f}, {m['gate_random_ci'][1]:.3f}]: "

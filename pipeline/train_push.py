@@ -91,7 +91,8 @@ def calibrate_tau(sim, grasp: EPGGraspModule, ps) -> dict:
     """The decision rule's CriticNet threshold: on ``push.calibration_targets`` goals of held-out training piles,
     GraspNet's grasp on the goal (scored by the fine-tuned CriticNet) and a random grasp on its mask are tried
     (``epg.evaluation.gate``); the lowest score whose fitted chance of success is at least ``push.tau`` is the
-    threshold; where none reaches it, the lowest score of the best-fitted level (as for the baselines). The same
+    threshold (a logistic curve fitted to the trials); where none reaches it, the highest score with 10 trials at or
+    above it (as for the baselines). The same
     trials are EPG's learning gate (greedy against random grasps). ``push.tau`` itself where
     ``push.calibration_targets`` is 0, ``push.max`` is 0, or under 10 trials lie at or above any score."""
     if ps.calibration_targets == 0 or ps.max == 0:
@@ -101,7 +102,7 @@ def calibrate_tau(sim, grasp: EPGGraspModule, ps) -> dict:
     result = run_gate(sim, grasp, mask_source(ps.masks), ps.calibration_targets, ps.calibration_min_objects,
                       ps.calibration_max_objects, rng, desc="calibrate tau", score=grasp.score)
     # under 10 trials at or above a score: push.tau itself (threshold_calibrated False); where no score reaches the
-    # chance, the lowest score of the best-fitted level, as for the baselines (epg.evaluation.gate.calibrate)
+    # chance, the highest score with 10 trials at or above it, as for the baselines (epg.evaluation.gate.calibrate)
     m = {"tau": ps.tau, **gate_metrics(result, ps.tau, ps.tau)}
     fitted = m.get("threshold_fitted_chance")
     print(f"[train_push] CriticNet threshold {m['threshold']:.3f} (push.tau {ps.tau}; fitted chance of success "

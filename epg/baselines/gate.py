@@ -8,7 +8,7 @@ greedy grasps beat the random ones (``passed``: the greedy success rate's 95 % W
 rate).
 
 The same greedy trials calibrate the row's grasp threshold: the lowest score (Q clipped to [0, 1]) whose chance
-of success, fitted by isotonic regression on the trials, is at least ``calibration_success`` (EPG's ``push.tau``
+of success, fitted as a logistic curve to the trials, is at least ``calibration_success`` (EPG's ``push.tau``
 is such a chance on CriticNet's score), so a baseline's rule "grasp when the score reaches the threshold" means
 "grasp when this grasp is likely enough to succeed", whatever the scale of its Q.
 Xu's code grasps at Q > 1.5 and Wang's at Q > 2.5 on their own reward scales; a calibrated threshold stands in for
@@ -21,10 +21,10 @@ import numpy as np
 
 from epg.baselines.policy import QGraspModule
 from epg.baselines.train import MIN_MASK_PX  # goals are masks of at least this many pixels, as in training
-from epg.evaluation.gate import MIN_ABOVE, GateResult, calibrate, gate_metrics, isotonic
+from epg.evaluation.gate import MIN_ABOVE, GateResult, calibrate, gate_metrics, logistic_fit
 from epg.evaluation.gate import run_gate as _run_gate
 
-__all__ = ["MIN_ABOVE", "GateResult", "calibrate", "gate_metrics", "isotonic", "run_gate"]
+__all__ = ["MIN_ABOVE", "GateResult", "calibrate", "gate_metrics", "logistic_fit", "run_gate"]
 
 
 def run_gate(sim, grasp: QGraspModule, masks, n_targets: int, min_objects: int, max_objects: int,

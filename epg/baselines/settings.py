@@ -84,9 +84,9 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
     succeed so often that any Q passes)."""
     calibration_success: float = 0.8  # the calibrated threshold: the score whose fitted chance of success is this
     """The calibrated grasp threshold is the lowest score (Q clipped to [0, 1]) whose chance of success, fitted by
-    isotonic regression on the gate's greedy trials, is at least this (EPG grasps when CriticNet's score, a chance
-    of success, reaches push.tau, 0.8); where no score gets there, the lowest score of the best-fitted level (the
-    net's surest grasps, ``epg.baselines.gate.calibrate``). 0: no calibration."""
+    a logistic curve on the gate's greedy trials, is at least this (EPG grasps when CriticNet's score, a chance
+    of success, reaches push.tau, 0.8); where no score gets there, the highest score with 10 trials at or above
+    it (the net's surest grasps, ``epg.baselines.gate.calibrate``). 0: no calibration."""
     seed: int = 0
     threads: int = 2
 

@@ -7,7 +7,7 @@ orientation: what a net that learned nothing does). A module is reported as trai
 beat the random ones (``passed``: the greedy success rate's 95 % Wilson lower bound above the random rate).
 
 The same greedy trials calibrate the rule's grasp threshold: the lowest score whose chance of success, fitted by
-isotonic regression on the trials, is at least the chance asked for, so that "grasp when the score reaches the
+a logistic curve on the trials, is at least the chance asked for, so that "grasp when the score reaches the
 threshold" means "grasp when this grasp is likely enough to succeed", whatever the scale of the score. The score
 is the proposal's ``q`` (the baselines' grasp Q, clipped to [0, 1]) or, with ``score``, another scorer's (EPG:
 CriticNet's score of GraspNet's grasp). Used by the baselines (``epg.baselines.gate``) and by EPG's ``train_push``
@@ -48,43 +48,73 @@ class GateResult:
                 "gate_passed": bool(len(g) and g_lo > rand)}
 
 
-def isotonic(means: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """The non-decreasing weighted least-squares fit of ``means`` in the order given (pool adjacent violators)."""
-    blocks: list[list[float]] = []  # [mean, weight, members]
-    for m, w in zip(means.astype(float), weights.astype(float), strict=True):
-        blocks.append([m, w, 1])
-        while len(blocks) > 1 and blocks[-2][0] > blocks[-1][0]:
-            (m1, w1, k1), (m2, w2, k2) = blocks.pop(-2), blocks.pop(-1)
-            blocks.append([(m1 * w1 + m2 * w2) / (w1 + w2), w1 + w2, k1 + k2])
-    return np.concatenate([np.full(k, m) for m, _, k in blocks]) if blocks else np.zeros(0)
+RIDGE = 1e-3  # on both coefficients: keeps the fit finite where the trials separate (all succeed above a score)
+
+
+def logistic_fit(score: np.ndarray, success: np.ndarray) -> tuple[float, float]:
+    """(a, b) of the chance of success sigmoid(a + b * score), by maximum likelihood with a small ridge (``RIDGE``):
+    Newton steps, halved until the penalised likelihood does not fall (it is concave, so this converges)."""
+    x = np.stack([np.ones_like(score, dtype=float), score.astype(float)], 1)
+    y = success.astype(float)
+
+    def objective(w: np.ndarray) -> float:
+        z = x @ w
+        return float(y @ z - np.logaddexp(0.0, z).sum() - 0.5 * RIDGE * w @ w)
+
+    w, best = np.zeros(2), objective(np.zeros(2))
+    for _ in range(100):
+        p = 1.0 / (1.0 + np.exp(-(x @ w)))
+        grad = x.T @ (y - p) - RIDGE * w
+        hess = (x * (p * (1 - p))[:, None]).T @ x + RIDGE * np.eye(2)
+        step = np.linalg.solve(hess, grad)
+        t = 1.0
+        while t > 1e-6 and objective(w + t * step) < best:
+            t *= 0.5
+        w = w + t * step
+        best = objective(w)
+        if np.abs(t * step).max() < 1e-9:
+            break
+    return float(w[0]), float(w[1])
 
 
 def calibrate(greedy: list[tuple[float, bool]], chance: float, fallback: float) -> tuple[float, float, int, bool]:
     """(threshold, the fitted chance of success there, trials at or above it, whether ``chance`` was reached).
 
     The chance of success as a function of the grasp's score (Q clipped to [0, 1], as the rule compares it) is
-    fitted by isotonic regression on the greedy trials (trials of equal score pooled); the threshold is the lowest
-    score whose fitted chance is at least ``chance`` (EPG's: ``push.tau``, on CriticNet's score), so that
-    the rule grasps when *this* grasp is likely enough to succeed. At least ``MIN_ABOVE`` trials must lie at or
-    above it. Where no score gets there (flag False), the threshold is the lowest score of the best-fitted level
-    that has ``MIN_ABOVE`` trials at or above it: the rule grasps at once where the net is as sure as it gets,
-    and pushes elsewhere, as both codes' hand-set thresholds are scores their nets reach (a threshold of 1 would
-    push ``push.max`` times before every grasp, which neither code does). ``fallback`` (flag False) with fewer
-    than ``MIN_ABOVE`` trials."""
+    fitted to all greedy trials as a logistic curve, sigmoid(a + b * score) (``logistic_fit``); the threshold is the
+    lowest score in [0, 1] whose fitted chance is at least ``chance`` (EPG's: ``push.tau``, on CriticNet's score),
+    so that the rule grasps when *this* grasp is likely enough to succeed; at least ``MIN_ABOVE`` trials must lie
+    at or above it. Where no such score exists (flag False) the threshold is the highest score with ``MIN_ABOVE``
+    trials at or above it: the rule grasps at once where the net is as sure as the trials show it gets, and pushes
+    elsewhere, as both codes' hand-set thresholds are scores their nets reach (a threshold of 1 would push
+    ``push.max`` times before every grasp, which neither code does). ``fallback`` (flag False) with fewer than
+    ``MIN_ABOVE`` trials.
+
+    Two parameters fitted to every trial, not a step fit (isotonic regression, until 2026-12-25): on 150 trials
+    a step fit reaches the chance on the top 10-20 trials by luck (a score that does not rank grasps, chance 0.65
+    at every score, "reached" 0.8 in 22 % of draws, its threshold anywhere from 0.20 to 0.82), so the same net's
+    threshold and how often its rule grasps at once moved with every draw (Wang's: 0.457 on 93 trials, then 0.808
+    on 12). ``tests/baselines/test_gate.py`` measures both fits over many draws."""
     if len(greedy) < MIN_ABOVE:
         return fallback, float("nan"), 0, False
-    q = np.clip([t[0] for t in greedy], 0.0, 1.0)
-    ok = np.array([t[1] for t in greedy], float)
-    levels, inverse, counts = np.unique(q, return_inverse=True, return_counts=True)
-    fit = isotonic(np.bincount(inverse, weights=ok) / counts, counts)
-    above = counts[::-1].cumsum()[::-1]  # trials at or above each level
-    good = np.flatnonzero((fit >= chance) & (above >= MIN_ABOVE))
-    if not len(good):
-        eligible = np.flatnonzero(above >= MIN_ABOVE)  # index 0 at least: every trial is at or above it
-        i = int(eligible[np.argmax(fit[eligible])])  # argmax: the first (lowest) level of the best-fitted ones
-        return float(levels[i]), float(fit[i]), int(above[i]), False
-    i = int(good[0])
-    return float(levels[i]), float(fit[i]), int(above[i]), True
+    q = np.clip(np.array([t[0] for t in greedy], float), 0.0, 1.0)
+    ok = np.array([t[1] for t in greedy], bool)
+    a, b = logistic_fit(q, ok)
+    top = float(np.sort(q)[-MIN_ABOVE])  # the highest score with MIN_ABOVE trials at or above it
+    logit = np.log(chance / (1 - chance)) if 0 < chance < 1 else np.copysign(np.inf, chance - 0.5)
+    if b > 0:
+        t = max(0.0, (logit - a) / b)  # the fitted chance rises with the score: where it crosses ``chance``
+    else:
+        # a score that does not rank grasps (or ranks them backwards): every score is taken only where even the
+        # highest seen is likely enough
+        t = 0.0 if a + b * float(q.max()) >= logit else np.inf
+    met = bool(t <= top)
+    t = float(t) if met else top
+
+    def fitted(s: float) -> float:
+        return float(1.0 / (1.0 + np.exp(-(a + b * s))))
+
+    return t, fitted(t), int((q >= t).sum()), met
 
 
 def gate_metrics(result: GateResult, chance: float, fallback: float) -> dict:

@@ -47,6 +47,9 @@ def bandit_env(sim: PushGraspSim, grasp, pushnet: torch.nn.Module, ps: PushSetti
     return env, learner
 
 
+STEP_TIMES = ("search_s", "choose_s", "push_s", "learn_s")  # where a step's wall time went (epg.train.push_train)
+
+
 def _mean(rows: list[dict], key: str) -> float | None:
     v = [r[key] for r in rows if np.isfinite(r[key])]
     return float(np.mean(v)) if v else None  # None: JSON null, not NaN
@@ -63,6 +66,7 @@ def push_metrics(history: list[dict], gain: dict) -> dict:
          "success_after_push_last_quarter": _mean(history[-q:], "success_after"),
          "critic_mse_last_quarter": _mean(history[-q:], "critic_mse"),
          "episodes_without_candidates": history[-1].get("skipped_episodes", 0) if history else 0,
+         **{f"train_{k}": float(sum(h.get(k, 0.0) for h in history)) for k in STEP_TIMES},
          "eval_targets": gain["targets"], "eval_start_mismatches": gain.get("start_mismatches", 0)}
     for name in ("none", "random", "pushnet"):
         if name in gain:
@@ -76,7 +80,7 @@ def push_metrics(history: list[dict], gain: dict) -> dict:
 def write_curve(history: list[dict], reports: Path) -> None:
     """Per-step rows for `dvc plots` and the curve picture (a header only when nothing was trained)."""
     keys = ["step", "reward", "epsilon", "push_loss", "critic_mse", "score_before", "score_after", "success_after",
-            "explored", "wall_s"]
+            "explored", "wall_s", *STEP_TIMES]
     with (reports / "curve.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys, extrasaction="ignore")
         w.writeheader()

@@ -21,14 +21,19 @@ def train_push(env: PushEpisodes, learner: PushLearner, critic: CriticFineTuner,
                push_distance_m: float, rng: np.random.Generator,
                on_episode: Callable[[Episode], None] | None = None,
                on_step: Callable[[dict], None] | None = None) -> list[dict]:
-    """Run ``settings.steps`` pushes; returns one row per step (reward, epsilon, losses, scores, success)."""
+    """Run ``settings.steps`` pushes; returns one row per step (reward, epsilon, losses, scores, success, and where
+    its wall time went: ``search_s`` finding the episode's target (new scenes, observations and imagined grasps of
+    targets a grasp already lifts), ``choose_s`` PushNet's maps for the choice, ``push_s`` the push with its imagined
+    grasp, ``learn_s`` PushNet's update and CriticNet's fine-tuning step)."""
     space = env.sim.space
     history: list[dict] = []
     ep: Episode | None = None
     t0 = time.time()
     bar = tqdm(total=settings.steps, desc="train_push", unit="step", dynamic_ncols=True)
     skipped = 0
+    search = 0.0  # time spent finding targets since the last step (episodes without candidates included)
     while len(history) < settings.steps:
+        t_search = time.perf_counter()
         if ep is None or ep.done:
             if ep is not None and on_episode is not None:
                 on_episode(ep)
@@ -37,6 +42,8 @@ def train_push(env: PushEpisodes, learner: PushLearner, critic: CriticFineTuner,
                 raise ValueError("push.max = 0 means never push: there is nothing for train_push to learn")
         step = len(history)
         eps = settings.epsilon(step)
+        t_choose = time.perf_counter()
+        search += t_choose - t_search
         # as in the evaluation's rule, a push that moved nothing is not chosen again on the same scene (greedy
         # steps would otherwise repeat it, each one a wasted sample of the same pixel)
         cands = ep.candidates(space, push_distance_m, settings.reach_m)
@@ -45,23 +52,29 @@ def train_push(env: PushEpisodes, learner: PushLearner, critic: CriticFineTuner,
                              eps, rng)
         if choice is None:
             ep.done, skipped = True, skipped + 1  # no candidate left: none touches anything, or all moved nothing
+            search += time.perf_counter() - t_choose
             if skipped > MAX_SKIPPED + len(history):
                 raise RuntimeError(f"train_push: {skipped} targets in a row had no candidate push "
                                    f"(push.reach_m={settings.reach_m} too small?)")
             continue
         before = ep.before
+        t_push = time.perf_counter()
         t = env.push(ep, choice)
+        t_learn = time.perf_counter()
         learner.add(t)
         loss = learner.update()
         for item in env.imagined:
             critic.add(*item)
         env.imagined.clear()
         critic_mse = critic.update()
+        t_end = time.perf_counter()
         row = {"step": step + 1, "reward": t.reward, "epsilon": eps, "push_loss": loss,
                "critic_mse": float("nan") if critic_mse is None else critic_mse, "score_before": before.score,
                "score_after": ep.before.score, "success_after": float(ep.before.success),
                "explored": float(np.isnan(choice.q)), "episode_done": float(ep.done),
-               "wall_s": time.time() - t0}
+               "wall_s": time.time() - t0, "search_s": search, "choose_s": t_push - t_choose,
+               "push_s": t_learn - t_push, "learn_s": t_end - t_learn}
+        search = 0.0
         history.append(row)
         if on_step is not None:
             on_step(row)

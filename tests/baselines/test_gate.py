@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from epg.baselines.gate import MIN_ABOVE, GateResult, calibrate, isotonic, run_gate
+from epg.baselines.gate import MIN_ABOVE, GateResult, calibrate, logistic_fit, run_gate
 from epg.baselines.nets import BaselineNets
 from epg.baselines.network import QNetSettings
 from epg.baselines.policy import QGraspModule
@@ -15,42 +15,79 @@ from epg.sim.masks import SimMasks
 SMALL = QNetSettings(stem_width=4, growth=4, layers_per_block=(1,), head_width=4)
 
 
-def test_calibration_finds_the_lowest_score_whose_own_chance_of_success_is_high_enough():
-    # scores 0, 0.01, ..., 0.99; grasps at 0.6 or more succeed, the others fail: the fitted chance is 0 below 0.6
-    # and 1 from it, so the threshold is 0.6 (not lower, where every grasp fails, however many succeed above)
-    trials = [(float(v), bool(v >= 0.6)) for v in np.round(np.linspace(0, 0.99, 100), 2)]
-    t, chance, n, met = calibrate(trials, 0.8, fallback=0.5)
-    assert (t, chance, n, met) == (pytest.approx(0.6), 1.0, 40, True)
-    # a chance that rises with the score: 0.5 below 0.5, 0.9 from 0.5 (every tenth fails)
-    trials = [(i / 200, i % 2 == 0) for i in range(100)] + [(0.5 + i / 200, i % 10 != 0) for i in range(100)]
-    t, chance, n, met = calibrate(trials, 0.8, fallback=0.3)
-    assert met and 0.5 <= t < 0.55 and chance >= 0.8 and n > 90
+def _draws(chance_of, seeds: int = 60, n: int = 150):
+    """Calibrations of ``seeds`` independent gates of ``n`` greedy trials whose scores are Beta(2, 2) and whose
+    chance of success at a score is ``chance_of(score)``: (thresholds, chance reached, share of trials at or above
+    the threshold: how often the rule grasps at once)."""
+    out = []
+    for s in range(seeds):
+        rng = np.random.default_rng(s)
+        q = rng.beta(2, 2, n)
+        ok = rng.random(n) < chance_of(q)
+        t, _, _, met = calibrate(list(zip(q.tolist(), ok.tolist(), strict=True)), 0.8, fallback=0.5)
+        out.append((t, met, float((q >= t).mean())))
+    t, met, share = (np.array(v) for v in zip(*out, strict=True))
+    return t, met, share
 
 
-def test_calibration_clips_the_score_and_pools_ties():
+def test_a_score_that_does_not_rank_grasps_gives_the_same_decision_from_draw_to_draw():
+    # a chance of 0.65 at every score: no score is likely enough, and which of that net's grasps the rule takes at
+    # once must not be decided by the luck of the draw (a step fit "reached" 0.8 in 22 % of draws, its threshold
+    # anywhere from 0.20 to 0.82, the share grasped at once from 8 to 90 %)
+    t, met, share = _draws(lambda q: np.full_like(q, 0.65))
+    assert met.mean() <= 0.1
+    assert np.percentile(t, 90) - np.percentile(t, 10) < 0.1
+    assert np.percentile(share, 90) - np.percentile(share, 10) < 0.05
+
+
+def test_calibration_finds_where_a_rising_chance_crosses_the_one_asked_for():
+    # chance sigmoid(-1 + 4 q): 0.8 at q = (ln 4 + 1) / 4 = 0.597; a step fit's thresholds came out low (it stops
+    # at the first level that happens to reach 0.8)
+    truth = (np.log(4) + 1) / 4
+    t, met, _ = _draws(lambda q: 1 / (1 + np.exp(1 - 4 * q)))
+    assert met.mean() >= 0.95
+    assert abs(np.median(t) - truth) < 0.03 and np.percentile(t, 90) - np.percentile(t, 10) < 0.2
+    # a steeper curve, sigmoid(-3 + 6 q): 0.8 at 0.731
+    t, met, _ = _draws(lambda q: 1 / (1 + np.exp(3 - 6 * q)))
+    assert abs(np.median(t) - (np.log(4) + 3) / 6) < 0.03
+
+
+def test_the_logistic_fit_recovers_its_coefficients_and_stays_finite_on_separated_trials():
+    rng = np.random.default_rng(1)
+    q = rng.random(5000)
+    a, b = logistic_fit(q, rng.random(5000) < 1 / (1 + np.exp(2 - 5 * q)))
+    assert a == pytest.approx(-2, abs=0.2) and b == pytest.approx(5, abs=0.4)
+    # every grasp at 0.6 or more succeeds, every other fails: a steep, finite curve crossing 0.8 near 0.6
+    grid = np.round(np.linspace(0, 0.99, 100), 2)
+    t, chance, n, met = calibrate([(float(v), bool(v >= 0.6)) for v in grid], 0.8, fallback=0.5)
+    assert met and 0.55 <= t <= 0.65 and chance == pytest.approx(0.8) and n == int((grid >= t).sum())
+    assert np.isfinite(logistic_fit(grid, grid >= 0.6)).all()
+    # every grasp succeeds: the chance is reached at every score, so the rule grasps at once
+    t, chance, n, met = calibrate([(float(v), True) for v in grid], 0.8, fallback=0.5)
+    assert met and t == 0.0 and chance > 0.8 and n == 100
+
+
+def test_calibration_clips_the_score():
     # Q above 1 is scored 1 by the rule: the threshold is a score in [0, 1]
     t, chance, n, met = calibrate([(1.7, True)] * 20 + [(0.2, False)] * 20, 0.8, fallback=0.5)
-    assert (t, chance, n, met) == (1.0, 1.0, 20, True)
-    # ten trials share the top score and half of them fail: their pooled chance is 0.5, under 0.8, and the best
-    t, chance, n, met = calibrate([(0.9, i % 2 == 0) for i in range(10)] + [(0.5, False)] * 10, 0.8, 0.3)
-    assert not met and t == pytest.approx(0.9) and chance == pytest.approx(0.5) and n == 10
+    assert met and 0.2 < t <= 1.0 and chance == pytest.approx(0.8) and n == 20
 
 
-def test_a_chance_no_score_reaches_gives_the_score_where_the_net_is_surest():
-    # as Wang's 150-goal gate of 2026-12-18: the fitted chance rises to 0.79 from Q 0.87 (19 trials), never 0.8.
-    # The threshold is that score, not 1 (which no score reaches: it would push push.max times before any grasp)
+def test_a_chance_no_score_reaches_gives_the_highest_score_with_enough_trials_above():
+    # as Wang's 150-goal gate of 2026-12-18: the chance rises to 0.79 from Q 0.87 (19 trials), never 0.8. The
+    # threshold is the highest score with MIN_ABOVE trials at or above it, not 1 (which no score reaches: it would
+    # push push.max times before any grasp)
     rng = np.random.default_rng(0)
     trials = [(float(q), bool(rng.random() < 0.79)) for q in np.linspace(0.87, 0.99, 19)]
     trials += [(float(q), bool(rng.random() < 0.4)) for q in np.linspace(0.2, 0.86, 131)]
     t, chance, n, met = calibrate(trials, 0.8, fallback=0.5)
-    assert not met and chance < 0.8 and n >= MIN_ABOVE and t < 1.0
-    assert sum(q >= t for q, _ in trials) == n
-    # no level with MIN_ABOVE trials at or above it fits better, and the level below it fits worse
-    levels, inverse, counts = np.unique([a for a, _ in trials], return_inverse=True, return_counts=True)
-    fit = isotonic(np.bincount(inverse, weights=[float(b) for _, b in trials]) / counts, counts)
-    eligible = counts[::-1].cumsum()[::-1] >= MIN_ABOVE
-    i = int(np.searchsorted(levels, t))
-    assert levels[i] == t and chance == fit[eligible].max() == fit[i] and fit[i - 1] < chance
+    assert not met and chance < 0.8 and n == MIN_ABOVE and t < 1.0
+    assert t == sorted(q for q, _ in trials)[-MIN_ABOVE]
+    a, b = logistic_fit(np.array([q for q, _ in trials]), np.array([s for _, s in trials]))
+    assert chance == pytest.approx(1 / (1 + np.exp(-(a + b * t))))
+    # a score that ranks grasps backwards never certifies a chance it does not reach at its lowest
+    t, chance, n, met = calibrate([(i / 100, i < 50) for i in range(100)], 0.8, fallback=0.5)
+    assert not met and n == MIN_ABOVE and t == pytest.approx(0.9) and chance < 0.1
 
 
 def test_calibration_without_enough_trials_falls_back_and_says_so():
@@ -59,7 +96,7 @@ def test_calibration_without_enough_trials_falls_back_and_says_so():
     # a high chance on fewer than MIN_ABOVE trials at the top is not enough
     trials = [(0.99, True)] * (MIN_ABOVE - 1) + [(0.5, i % 2 == 0) for i in range(40)]
     t, chance, n, met = calibrate(trials, 0.8, 0.7)
-    assert not met and (t, n) == (0.5, 49) and chance == pytest.approx(0.5)
+    assert not met and (t, n) == (0.5, 49)
 
 
 def test_the_gate_passes_only_when_greedy_beats_random_beyond_its_interval():

@@ -1,10 +1,11 @@
 """EPG's decision threshold: train_push maps push.tau (a chance of success) to the CriticNet score that reaches it
 on held-out training scenes (``pipeline.train_push.calibrate_tau``, the gate of ``epg.evaluation.gate``)."""
 
+import numpy as np
 import pytest
 
 import pipeline.train_push as tp
-from epg.evaluation.gate import GateResult
+from epg.evaluation.gate import GateResult, logistic_fit
 from epg.train.push_settings import PushSettings
 
 
@@ -37,8 +38,11 @@ def test_the_threshold_is_the_lowest_critic_score_whose_fitted_chance_reaches_ta
         + [(0.9, True)] * 20
     m, seen, grasp = _calibrate(monkeypatch, greedy, tau=0.8, calibration_targets=52, calibration_min_objects=10,
                                 calibration_max_objects=25)
-    assert m["threshold"] == pytest.approx(0.65) and m["threshold_calibrated"] and m["tau"] == 0.8
-    assert m["threshold_fitted_chance"] == pytest.approx(11 / 12)
+    # the lowest score where the chance fitted to all trials (a logistic curve) reaches tau: under 0.8
+    a, b = logistic_fit(np.array([q for q, _ in greedy]), np.array([ok for _, ok in greedy]))
+    assert m["threshold"] == pytest.approx((np.log(4) - a) / b) and 0.5 < m["threshold"] < 0.8
+    assert m["threshold_calibrated"] and m["threshold_chance_reached"] and m["tau"] == 0.8
+    assert m["threshold_fitted_chance"] == pytest.approx(0.8)
     assert seen["n"] == 52 and (seen["lo"], seen["hi"]) == (10, 25)
     assert seen["score"] == grasp.score  # the trials are scored by CriticNet, not by GraspNet's q
     assert m["gate_passed"]  # 35 of 52 greedy against 0 random
@@ -53,13 +57,13 @@ def test_without_calibration_or_with_too_few_trials_the_score_is_compared_with_t
     assert m["threshold"] == 0.8 and not m["threshold_calibrated"]
 
 
-def test_where_no_score_reaches_tau_the_rule_grasps_at_the_surest_level_as_the_baselines(monkeypatch):
+def test_where_no_score_reaches_tau_the_rule_grasps_where_the_critic_is_surest_as_the_baselines(monkeypatch):
     """Not the literal score >= tau: an under-confident CriticNet whose scores never reach tau would then push
     push.max times before every grasp."""
-    never = [(0.3, False)] * 10 + [(0.6, True)] * 6 + [(0.6, False)] * 6  # best level 0.6: a 50 % chance
+    never = [(0.3, False)] * 10 + [(0.6, True)] * 6 + [(0.6, False)] * 6  # at best a 50 % chance, at 0.6
     m, _, _ = _calibrate(monkeypatch, never, tau=0.8, calibration_targets=22)
     assert m["threshold"] == pytest.approx(0.6) and m["threshold_calibrated"] and not m["threshold_chance_reached"]
-    assert m["threshold_fitted_chance"] == pytest.approx(0.5) and m["threshold_trials"] == 12
+    assert m["threshold_fitted_chance"] == pytest.approx(0.5, abs=0.02) and m["threshold_trials"] == 12
 
 
 def test_the_report_says_which_threshold_the_rule_used():
@@ -73,7 +77,8 @@ def test_the_report_says_which_threshold_the_rule_used():
     assert "CriticNet score >= 0.654" in tau_note(calibrated) and "greedy ahead" in tau_note(calibrated)
     missed = {**gate, "threshold": 0.9, "threshold_calibrated": True, "threshold_chance_reached": False,
               "threshold_fitted_chance": 0.5, "threshold_trials": 12}
-    assert "No CriticNet score reached" in tau_note(missed) and "threshold 0.900, the lowest score" in tau_note(missed)
+    assert "No CriticNet score reached" in tau_note(missed)
+    assert "threshold 0.900, the highest score with 10 trials" in tau_note(missed)
     few = {**gate, "gate_targets": 4, "threshold": 0.8, "threshold_calibrated": False}
     assert "Too few trials" in tau_note(few) and "`push.tau` = 0.800 itself" in tau_note(few)
     assert "calibration off" in tau_note({"threshold": 0.8, "threshold_calibrated": False, "tau": 0.8})
