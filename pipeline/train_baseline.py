@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> None:
 def _gate(sim, nets: BaselineNets, bs: BaselineSettings, method: str) -> tuple[dict, list]:
     """The learning gate and the calibrated grasp threshold (``epg.baselines.gate``) on held-out training scenes
     drawn from their own random stream: (metrics, the greedy trials as (Q, success))."""
-    from epg.baselines.gate import gate_metrics, run_gate
+    from epg.baselines.gate import MIN_ABOVE, gate_metrics, run_gate
     from epg.baselines.policy import QGraspModule
 
     if not bs.gate_targets:
@@ -83,7 +83,7 @@ def _gate(sim, nets: BaselineNets, bs: BaselineSettings, method: str) -> tuple[d
                f"at or above it")
     else:
         how = (f"no score reached a fitted chance of {bs.calibration_success}: the highest score with "
-               f"{m['threshold_trials']} trials at or above it, chance {m['threshold_fitted_chance']:.2f}")
+               f"{MIN_ABOVE} trials at or above it, chance {m['threshold_fitted_chance']:.2f}")
     print(f"[train_baseline] gate on {m['gate_targets']} held-out training goals: greedy "
           f"{m['gate_greedy_success']:.3f} [{m['gate_greedy_ci'][0]:.3f}, {m['gate_greedy_ci'][1]:.3f}] vs random "
           f"{m['gate_random_success']:.3f} [{m['gate_random_ci'][0]:.3f}, {m['gate_random_ci'][1]:.3f}]: "

@@ -51,25 +51,36 @@ class GateResult:
 RIDGE = 1e-3  # on both coefficients: keeps the fit finite where the trials separate (all succeed above a score)
 
 
+def sigmoid(z):
+    """1 / (1 + exp(-z)) without overflow for large |z|."""
+    return np.exp(-np.logaddexp(0.0, -np.asarray(z, float)))
+
+
 def logistic_fit(score: np.ndarray, success: np.ndarray) -> tuple[float, float]:
     """(a, b) of the chance of success sigmoid(a + b * score), by maximum likelihood with a small ridge (``RIDGE``):
-    Newton steps, halved until the penalised likelihood does not fall (it is concave, so this converges)."""
-    x = np.stack([np.ones_like(score, dtype=float), score.astype(float)], 1)
-    y = success.astype(float)
+    Newton steps, halved until the penalised likelihood does not fall (it is concave, so this converges; it stops
+    where no halved step improves it)."""
+    score = np.asarray(score, float)
+    if not np.isfinite(score).all():
+        raise ValueError(f"logistic_fit: {int((~np.isfinite(score)).sum())} of {score.size} scores are not finite")
+    x = np.stack([np.ones_like(score), score], 1)
+    y = np.asarray(success, float)
 
     def objective(w: np.ndarray) -> float:
         z = x @ w
         return float(y @ z - np.logaddexp(0.0, z).sum() - 0.5 * RIDGE * w @ w)
 
     w, best = np.zeros(2), objective(np.zeros(2))
-    for _ in range(100):
-        p = 1.0 / (1.0 + np.exp(-(x @ w)))
+    for _ in range(200):
+        p = sigmoid(x @ w)
         grad = x.T @ (y - p) - RIDGE * w
-        hess = (x * (p * (1 - p))[:, None]).T @ x + RIDGE * np.eye(2)
+        hess = (x * (p * (1 - p))[:, None]).T @ x + RIDGE * np.eye(2)  # minus the Hessian: positive definite
         step = np.linalg.solve(hess, grad)
         t = 1.0
-        while t > 1e-6 and objective(w + t * step) < best:
+        while t > 1e-9 and objective(w + t * step) < best:
             t *= 0.5
+        if t <= 1e-9:
+            break  # no step improves the likelihood: at its maximum to rounding
         w = w + t * step
         best = objective(w)
         if np.abs(t * step).max() < 1e-9:
@@ -94,10 +105,18 @@ def calibrate(greedy: list[tuple[float, bool]], chance: float, fallback: float) 
     a step fit reaches the chance on the top 10-20 trials by luck (a score that does not rank grasps, chance 0.65
     at every score, "reached" 0.8 in 22 % of draws, its threshold anywhere from 0.20 to 0.82), so the same net's
     threshold and how often its rule grasps at once moved with every draw (Wang's: 0.457 on 93 trials, then 0.808
-    on 12). ``tests/baselines/test_gate.py`` measures both fits over many draws."""
+    on 12). ``tests/baselines/test_gate.py`` measures both fits over many draws. Where the true chance levels off
+    just under ``chance`` the logistic curve may carry the rise past it and report it reached (about half the
+    draws of a chance that levels off at 0.75); the threshold is then near the top of the scores all the same.
+    Where no score reaches it, the rule grasps at once only on the surest ``MIN_ABOVE`` of the trials' goals (7 %
+    of 150) and pushes before the others: a net that never shows an 80 % grasp pushes more."""
     if len(greedy) < MIN_ABOVE:
         return fallback, float("nan"), 0, False
-    q = np.clip(np.array([t[0] for t in greedy], float), 0.0, 1.0)
+    q = np.array([t[0] for t in greedy], float)
+    if not np.isfinite(q).all():
+        raise ValueError(f"calibrate: {int((~np.isfinite(q)).sum())} of the {len(q)} greedy trials' scores are not "
+                         f"finite (a grasp net or CriticNet giving NaN?)")
+    q = np.clip(q, 0.0, 1.0)
     ok = np.array([t[1] for t in greedy], bool)
     a, b = logistic_fit(q, ok)
     top = float(np.sort(q)[-MIN_ABOVE])  # the highest score with MIN_ABOVE trials at or above it
@@ -111,10 +130,7 @@ def calibrate(greedy: list[tuple[float, bool]], chance: float, fallback: float) 
     met = bool(t <= top)
     t = float(t) if met else top
 
-    def fitted(s: float) -> float:
-        return float(1.0 / (1.0 + np.exp(-(a + b * s))))
-
-    return t, fitted(t), int((q >= t).sum()), met
+    return t, float(sigmoid(a + b * t)), int((q >= t).sum()), met
 
 
 def gate_metrics(result: GateResult, chance: float, fallback: float) -> dict:
@@ -126,7 +142,7 @@ def gate_metrics(result: GateResult, chance: float, fallback: float) -> dict:
     t, fitted, n, met = calibrate(result.greedy, chance, fallback)
     return {**m, "threshold": t, "threshold_calibrated": len(result.greedy) >= MIN_ABOVE,
             "threshold_chance_reached": met, "threshold_fitted_chance": fitted if n else None,
-            "threshold_trials": n}
+            "threshold_trials": n, "threshold_min_trials": MIN_ABOVE}
 
 
 def run_gate(sim, grasp, masks, n_targets: int, min_objects: int, max_objects: int, rng: np.random.Generator,

@@ -54,8 +54,8 @@ def gate_note(m: dict) -> str:
                      f"at or above it)")
     else:
         threshold = (f"no score reached the calibration's chance of success: grasp threshold score >= "
-                     f"{m['threshold']:.3f}, the highest score with 10 greedy trials at or above it (fitted chance "
-                     f"{rate(m.get('threshold_fitted_chance'))} there)")
+                     f"{m['threshold']:.3f}, the highest score with {m.get('threshold_min_trials', 10)} greedy trials "
+                     f"at or above it (fitted chance {rate(m.get('threshold_fitted_chance'))} there)")
     return (f" Learning gate on {m['gate_targets']} goals of held-out training scenes: greedy grasps "
             f"{rate(m['gate_greedy_success'])} [{100 * g[0]:.0f}, {100 * g[1]:.0f}] vs random grasps on the goal's "
             f"mask {rate(m['gate_random_success'])} [{100 * r[0]:.0f}, {100 * r[1]:.0f}]: {verdict}; {threshold}.")
@@ -80,8 +80,8 @@ def tau_note(m: dict) -> str:
                 f"{rate(m.get('tau'))} asked).")
     if m.get("threshold_calibrated"):
         return (f"{gate} No CriticNet score reached a fitted {rate(m.get('tau'))} chance: grasp threshold "
-                f"{m['threshold']:.3f}, the highest score with 10 trials at or above it ({there}), as for the "
-                "baselines.")
+                f"{m['threshold']:.3f}, the highest score with {m.get('threshold_min_trials', 10)} trials at or "
+                f"above it ({there}), as for the baselines.")
     if "gate_passed" not in m:
         return f" Grasp threshold: CriticNet score >= {m['threshold']:.3f} (`push.tau`; calibration off)."
     return (f"{gate} Too few trials to calibrate (under 10): grasp threshold `push.tau` = {m['threshold']:.3f} "

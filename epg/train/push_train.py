@@ -24,16 +24,15 @@ def train_push(env: PushEpisodes, learner: PushLearner, critic: CriticFineTuner,
     """Run ``settings.steps`` pushes; returns one row per step (reward, epsilon, losses, scores, success, and where
     its wall time went: ``search_s`` finding the episode's target (new scenes, observations and imagined grasps of
     targets a grasp already lifts), ``choose_s`` PushNet's maps for the choice, ``push_s`` the push with its imagined
-    grasp, ``learn_s`` PushNet's update and CriticNet's fine-tuning step)."""
+    grasp, ``learn_s`` PushNet's update and CriticNet's fine-tuning step; the loop's own work, logging included, is
+    counted in the next step's ``search_s``, so the four add up to ``wall_s``)."""
     space = env.sim.space
     history: list[dict] = []
     ep: Episode | None = None
-    t0 = time.time()
     bar = tqdm(total=settings.steps, desc="train_push", unit="step", dynamic_ncols=True)
     skipped = 0
-    search = 0.0  # time spent finding targets since the last step (episodes without candidates included)
+    mark = t0 = time.perf_counter()  # the end of the last step: what follows until a choice is the search
     while len(history) < settings.steps:
-        t_search = time.perf_counter()
         if ep is None or ep.done:
             if ep is not None and on_episode is not None:
                 on_episode(ep)
@@ -43,7 +42,6 @@ def train_push(env: PushEpisodes, learner: PushLearner, critic: CriticFineTuner,
         step = len(history)
         eps = settings.epsilon(step)
         t_choose = time.perf_counter()
-        search += t_choose - t_search
         # as in the evaluation's rule, a push that moved nothing is not chosen again on the same scene (greedy
         # steps would otherwise repeat it, each one a wasted sample of the same pixel)
         cands = ep.candidates(space, push_distance_m, settings.reach_m)
@@ -52,7 +50,6 @@ def train_push(env: PushEpisodes, learner: PushLearner, critic: CriticFineTuner,
                              eps, rng)
         if choice is None:
             ep.done, skipped = True, skipped + 1  # no candidate left: none touches anything, or all moved nothing
-            search += time.perf_counter() - t_choose
             if skipped > MAX_SKIPPED + len(history):
                 raise RuntimeError(f"train_push: {skipped} targets in a row had no candidate push "
                                    f"(push.reach_m={settings.reach_m} too small?)")
@@ -72,15 +69,15 @@ def train_push(env: PushEpisodes, learner: PushLearner, critic: CriticFineTuner,
                "critic_mse": float("nan") if critic_mse is None else critic_mse, "score_before": before.score,
                "score_after": ep.before.score, "success_after": float(ep.before.success),
                "explored": float(np.isnan(choice.q)), "episode_done": float(ep.done),
-               "wall_s": time.time() - t0, "search_s": search, "choose_s": t_push - t_choose,
+               "wall_s": t_end - t0, "search_s": t_choose - mark, "choose_s": t_push - t_choose,
                "push_s": t_learn - t_push, "learn_s": t_end - t_learn}
-        search = 0.0
         history.append(row)
         if on_step is not None:
             on_step(row)
         bar.set_postfix(reward=f"{np.mean([h['reward'] for h in history[-50:]]):.3f}", eps=f"{eps:.2f}",
-                        steps_per_s=f"{len(history) / max(time.time() - t0, 1e-6):.2f}")
+                        steps_per_s=f"{len(history) / max(time.perf_counter() - t0, 1e-6):.2f}")
         bar.update(1)
+        mark = t_end
     bar.close()
     if ep is not None and on_episode is not None and ep.history:
         on_episode(ep)

@@ -15,16 +15,40 @@ from epg.sim.masks import SimMasks
 SMALL = QNetSettings(stem_width=4, growth=4, layers_per_block=(1,), head_width=4)
 
 
-def _draws(chance_of, seeds: int = 60, n: int = 150):
+def step_fit_calibrate(greedy, chance):
+    """The calibration until 2026-12-25, for comparison: a step fit (isotonic regression, trials of equal score
+    pooled), the lowest level whose fitted chance reaches ``chance`` with MIN_ABOVE trials at or above it, else
+    the lowest level of the best-fitted ones with MIN_ABOVE trials at or above it."""
+    q = np.clip([t[0] for t in greedy], 0.0, 1.0)
+    ok = np.array([t[1] for t in greedy], float)
+    levels, inverse, counts = np.unique(q, return_inverse=True, return_counts=True)
+    blocks = []  # pool adjacent violators: [mean, weight, members]
+    for m, w in zip(np.bincount(inverse, weights=ok) / counts, counts.astype(float), strict=True):
+        blocks.append([m, w, 1])
+        while len(blocks) > 1 and blocks[-2][0] > blocks[-1][0]:
+            (m1, w1, k1), (m2, w2, k2) = blocks.pop(-2), blocks.pop(-1)
+            blocks.append([(m1 * w1 + m2 * w2) / (w1 + w2), w1 + w2, k1 + k2])
+    fit = np.concatenate([np.full(k, m) for m, _, k in blocks])
+    above = counts[::-1].cumsum()[::-1]
+    good = np.flatnonzero((fit >= chance) & (above >= MIN_ABOVE))
+    if len(good):
+        return float(levels[good[0]]), True
+    eligible = np.flatnonzero(above >= MIN_ABOVE)
+    return float(levels[eligible[np.argmax(fit[eligible])]]), False
+
+
+def _draws(chance_of, seeds: int = 60, n: int = 150, fit=None):
     """Calibrations of ``seeds`` independent gates of ``n`` greedy trials whose scores are Beta(2, 2) and whose
     chance of success at a score is ``chance_of(score)``: (thresholds, chance reached, share of trials at or above
-    the threshold: how often the rule grasps at once)."""
+    the threshold: how often the rule grasps at once). ``fit``: another calibration (greedy, chance) ->
+    (threshold, reached)."""
     out = []
     for s in range(seeds):
         rng = np.random.default_rng(s)
         q = rng.beta(2, 2, n)
         ok = rng.random(n) < chance_of(q)
-        t, _, _, met = calibrate(list(zip(q.tolist(), ok.tolist(), strict=True)), 0.8, fallback=0.5)
+        trials = list(zip(q.tolist(), ok.tolist(), strict=True))
+        t, met = fit(trials, 0.8) if fit else calibrate(trials, 0.8, fallback=0.5)[::3]
         out.append((t, met, float((q >= t).mean())))
     t, met, share = (np.array(v) for v in zip(*out, strict=True))
     return t, met, share
@@ -32,12 +56,26 @@ def _draws(chance_of, seeds: int = 60, n: int = 150):
 
 def test_a_score_that_does_not_rank_grasps_gives_the_same_decision_from_draw_to_draw():
     # a chance of 0.65 at every score: no score is likely enough, and which of that net's grasps the rule takes at
-    # once must not be decided by the luck of the draw (a step fit "reached" 0.8 in 22 % of draws, its threshold
-    # anywhere from 0.20 to 0.82, the share grasped at once from 8 to 90 %)
-    t, met, share = _draws(lambda q: np.full_like(q, 0.65))
+    # once must not be decided by the luck of the draw
+    flat = lambda q: np.full_like(q, 0.65)  # noqa: E731
+    t, met, share = _draws(flat)
     assert met.mean() <= 0.1
     assert np.percentile(t, 90) - np.percentile(t, 10) < 0.1
     assert np.percentile(share, 90) - np.percentile(share, 10) < 0.05
+    # the step fit used until 2026-12-25 on the same draws: "reached" in about a fifth of them, its threshold and
+    # the share grasped at once spread over most of their range
+    t, met, share = _draws(flat, fit=step_fit_calibrate)
+    assert met.mean() > 0.15
+    assert np.percentile(t, 90) - np.percentile(t, 10) > 0.4
+    assert np.percentile(share, 90) - np.percentile(share, 10) > 0.5
+
+
+def test_a_chance_that_levels_off_under_the_one_asked_for_grasps_at_once_only_on_the_surest_goals():
+    # a chance rising from 0.3 to 0.75 at score 0.6, flat above: no score is 80 % likely. The logistic curve may
+    # carry the rise past 0.8 near the top (the docstring says so); the rule still grasps at once on few goals
+    t, met, share = _draws(lambda q: 0.3 + 0.45 * np.minimum(1.0, q / 0.6))
+    assert np.median(share) <= 0.1 and np.percentile(share, 90) <= 0.3
+    assert np.median(t) > 0.75
 
 
 def test_calibration_finds_where_a_rising_chance_crosses_the_one_asked_for():
@@ -83,11 +121,17 @@ def test_a_chance_no_score_reaches_gives_the_highest_score_with_enough_trials_ab
     t, chance, n, met = calibrate(trials, 0.8, fallback=0.5)
     assert not met and chance < 0.8 and n == MIN_ABOVE and t < 1.0
     assert t == sorted(q for q, _ in trials)[-MIN_ABOVE]
-    a, b = logistic_fit(np.array([q for q, _ in trials]), np.array([s for _, s in trials]))
-    assert chance == pytest.approx(1 / (1 + np.exp(-(a + b * t))))
+    # the fitted chance there: over the 0.4 of the 131 lower trials, under the 0.79 of the top 19 (a logistic curve
+    # fitted to all of them rises only a little towards a jump at the top)
+    assert 0.4 < chance < 0.79
     # a score that ranks grasps backwards never certifies a chance it does not reach at its lowest
     t, chance, n, met = calibrate([(i / 100, i < 50) for i in range(100)], 0.8, fallback=0.5)
     assert not met and n == MIN_ABOVE and t == pytest.approx(0.9) and chance < 0.1
+
+
+def test_calibration_refuses_scores_that_are_not_numbers():
+    with pytest.raises(ValueError, match="1 of the 12 greedy trials' scores are not finite"):
+        calibrate([(0.5, True)] * 11 + [(float("nan"), False)], 0.8, fallback=0.5)
 
 
 def test_calibration_without_enough_trials_falls_back_and_says_so():

@@ -386,3 +386,44 @@ def test_the_twin_pushnet_updates_on_its_own_batch_size(bsim, equivariant):
     learner._samples = lambda t: seen.append(t) or [t]
     assert np.isfinite(learner.update())
     assert len(seen) == learner.batch_size and seen[0] is learner.replay[-1]
+
+
+def test_a_bandit_step_records_where_its_time_went(tmp_path):
+    """``search_s`` (finding a target), ``choose_s``, ``push_s`` (the push and its imagined grasp) and ``learn_s``
+    (the updates) of each step add up to its wall time, and the curve file has them."""
+    import time
+    from types import SimpleNamespace
+
+    from epg.policy.episodes import Episode, Transition
+    from epg.train.bandit import STEP_TIMES, write_curve
+    from epg.train.push_settings import PushSettings
+    from epg.train.push_train import train_push
+
+    space = ActionSpace(image_size=32)
+    height, labels = np.zeros((32, 32), np.float32), np.zeros((32, 32), np.uint8)
+    height[12:18, 12:19], labels[12:18, 12:19] = 0.03, 1
+    height[4:10, 18:25], labels[4:10, 18:25] = 0.03, 2
+
+    class SlowEnv:
+        sim = SimpleNamespace(space=space)
+        imagined: list = []
+
+        def next_episode(self):
+            time.sleep(0.03)
+            return Episode(1, SimpleNamespace(height_m=height), labels, 1, SimpleNamespace(success=False, score=0.1))
+
+        def push(self, ep, choice):
+            time.sleep(0.02)
+            ep.pushes += 1
+            ep.done = True  # one push per episode: every step searches anew
+            return Transition(height, labels, 1, choice.index, 0.0)
+
+    learner = SimpleNamespace(net=None, add=lambda t: None, update=lambda: time.sleep(0.01) or 0.0)
+    critic = SimpleNamespace(add=lambda *a: None, update=lambda: None)
+    settings = PushSettings(steps=3, epsilon_start=1.0, epsilon_end=1.0, reach_m=0.12)  # explore: no PushNet maps
+    history = train_push(SlowEnv(), learner, critic, settings, 0.1, np.random.default_rng(0))
+    for row in history:
+        assert row["search_s"] >= 0.03 and row["push_s"] >= 0.02 and row["learn_s"] >= 0.01 and row["choose_s"] >= 0
+    assert sum(sum(row[k] for k in STEP_TIMES) for row in history) == pytest.approx(history[-1]["wall_s"])
+    write_curve(history, tmp_path)
+    assert set(STEP_TIMES) <= set((tmp_path / "curve.csv").read_text().splitlines()[0].split(","))

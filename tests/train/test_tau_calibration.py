@@ -1,11 +1,10 @@
 """EPG's decision threshold: train_push maps push.tau (a chance of success) to the CriticNet score that reaches it
 on held-out training scenes (``pipeline.train_push.calibrate_tau``, the gate of ``epg.evaluation.gate``)."""
 
-import numpy as np
 import pytest
 
 import pipeline.train_push as tp
-from epg.evaluation.gate import GateResult, logistic_fit
+from epg.evaluation.gate import GateResult
 from epg.train.push_settings import PushSettings
 
 
@@ -38,9 +37,9 @@ def test_the_threshold_is_the_lowest_critic_score_whose_fitted_chance_reaches_ta
         + [(0.9, True)] * 20
     m, seen, grasp = _calibrate(monkeypatch, greedy, tau=0.8, calibration_targets=52, calibration_min_objects=10,
                                 calibration_max_objects=25)
-    # the lowest score where the chance fitted to all trials (a logistic curve) reaches tau: under 0.8
-    a, b = logistic_fit(np.array([q for q, _ in greedy]), np.array([ok for _, ok in greedy]))
-    assert m["threshold"] == pytest.approx((np.log(4) - a) / b) and 0.5 < m["threshold"] < 0.8
+    # the lowest score where the chance fitted to all trials (a logistic curve) reaches tau: between 0.5, where
+    # 4 of 10 succeed, and 0.65, where 11 of 12 do
+    assert 0.5 < m["threshold"] < 0.65 and m["threshold_trials"] == 32
     assert m["threshold_calibrated"] and m["threshold_chance_reached"] and m["tau"] == 0.8
     assert m["threshold_fitted_chance"] == pytest.approx(0.8)
     assert seen["n"] == 52 and (seen["lo"], seen["hi"]) == (10, 25)
