@@ -87,6 +87,7 @@ stages:
       - epg/models/twins.py
       - epg/models/unet.py
       - epg/policy/grasping.py
+      - epg/precision.py
       - epg/report/curves.py
       - epg/settings.py
       - epg/sim/actions.py
@@ -147,6 +148,7 @@ stages:
       - epg/models/pushnet.py
       - epg/models/twins.py
       - epg/models/unet.py
+      - epg/precision.py
       - epg/report/curves.py
       - epg/settings.py
       - epg/sim/config.py
@@ -216,6 +218,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
@@ -268,6 +271,7 @@ stages:
       - push.twin_rotations
       - push.seed
       - push.threads
+      - push.precision
     outs:
       - data/models/pushnet.pt
       - data/models/criticnet_finetuned.pt
@@ -309,6 +313,7 @@ stages:
       - epg/models/twins.py
       - epg/models/unet.py
       - epg/policy/grasping.py
+      - epg/precision.py
       - epg/report/curves.py
       - epg/settings.py
       - epg/sim/actions.py
@@ -372,6 +377,7 @@ stages:
       - epg/models/pushnet.py
       - epg/models/twins.py
       - epg/models/unet.py
+      - epg/precision.py
       - epg/report/curves.py
       - epg/settings.py
       - epg/sim/config.py
@@ -444,6 +450,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
@@ -497,6 +504,7 @@ stages:
       - push.twin_rotations
       - push.seed
       - push.threads
+      - push.precision
     outs:
       - data/models/twins/pushnet.pt
       - data/models/twins/criticnet_finetuned.pt
@@ -553,6 +561,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/baseline_curves.py
       - epg/report/curves.py
       - epg/settings.py
@@ -602,6 +611,7 @@ stages:
       - baselines.calibration_success
       - baselines.seed
       - baselines.threads
+      - baselines.precision
     outs:
       - data/models/baselines/xu2021.pt
       - reports/baselines/xu2021/settings.json:
@@ -651,6 +661,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/baseline_curves.py
       - epg/report/curves.py
       - epg/settings.py
@@ -700,6 +711,7 @@ stages:
       - baselines.calibration_success
       - baselines.seed
       - baselines.threads
+      - baselines.precision
     outs:
       - data/models/baselines/wang2022.pt
       - reports/baselines/wang2022/settings.json:
@@ -751,6 +763,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/curves.py
       - epg/report/draw.py
       - epg/report/episodes.py
@@ -796,6 +809,7 @@ stages:
       - push.twin_rotations
       - push.seed
       - push.threads
+      - push.precision
     outs:
       - data/models/baselines/pushnet_wang_grasp.pt
       - reports/baselines/pushnet_wang_grasp/settings.json:
@@ -849,6 +863,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -926,6 +941,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1005,6 +1021,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1084,6 +1101,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1166,6 +1184,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1250,6 +1269,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1329,6 +1349,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1411,6 +1432,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1495,6 +1517,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1575,6 +1598,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1658,6 +1682,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1735,6 +1760,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1899,6 +1925,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -1976,6 +2003,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -2053,6 +2081,7 @@ stages:
       - epg/policy/grasping.py
       - epg/policy/imagination.py
       - epg/policy/pushing.py
+      - epg/precision.py
       - epg/report/draw.py
       - epg/report/episodes.py
       - epg/settings.py
@@ -2162,6 +2191,7 @@ stages:
       - epg/models/twins.py
       - epg/models/unet.py
       - epg/policy/grasping.py
+      - epg/precision.py
       - epg/report/curves.py
       - epg/settings.py
       - epg/sim/actions.py
@@ -2227,6 +2257,7 @@ stages:
       - epg/models/twins.py
       - epg/models/unet.py
       - epg/policy/grasping.py
+      - epg/precision.py
       - epg/report/curves.py
       - epg/settings.py
       - epg/sim/actions.py
@@ -2292,6 +2323,7 @@ stages:
       - epg/models/twins.py
       - epg/models/unet.py
       - epg/policy/grasping.py
+      - epg/precision.py
       - epg/report/curves.py
       - epg/settings.py
       - epg/sim/actions.py
@@ -2357,6 +2389,7 @@ stages:
       - epg/models/twins.py
       - epg/models/unet.py
       - epg/policy/grasping.py
+      - epg/precision.py
       - epg/report/curves.py
       - epg/settings.py
       - epg/sim/actions.py

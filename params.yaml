@@ -90,6 +90,7 @@ train_grasp:
   augment: null
   num_workers: 0
   threads: 2
+  precision: bf16
 train_critic:
   epochs: 10
   steps_per_epoch: 200
@@ -114,6 +115,7 @@ train_critic:
   augment: null
   num_workers: 0
   threads: 2
+  precision: bf16
 push:
   max: 5
   tau: 0.8
@@ -144,6 +146,7 @@ push:
   twin_rotations: 1
   seed: 0
   threads: 2
+  precision: bf16
 baselines:
   steps: 400
   grasp_fraction: 0.4
@@ -174,6 +177,7 @@ baselines:
   calibration_success: 0.8
   seed: 0
   threads: 2
+  precision: bf16
 executor:
   kind: pool
   address: null

@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> None:
     seed_everything(bs.seed)  # before the nets are built: their initial weights are seeded
     # Xu's nets read the goal mask; Wang's, as its code, do not (``baselines.wang_goal_input``: its mask variant)
     goal_input = args.method == "xu2021" or bs.wang_goal_input
-    nets = BaselineNets(args.method, goal_input=goal_input, settings=QNetSettings())
+    nets = BaselineNets(args.method, goal_input=goal_input, settings=QNetSettings(), precision=bs.precision)
     settings = {"method": args.method, "baselines": asdict(bs), "sim": asdict(sim_s), "reach_m": reach,
                 "net": asdict(nets.settings), "goal_input": nets.goal_input}
     tags = {"profile": str(params.get("profile", "default")), "method": args.method}
@@ -84,6 +84,10 @@ def _gate(sim, nets: BaselineNets, bs: BaselineSettings, method: str) -> tuple[d
     else:
         how = (f"no score reached a fitted chance of {bs.calibration_success}: the highest score with "
                f"{MIN_ABOVE} trials at or above it, chance {m['threshold_fitted_chance']:.2f}")
+    if m.get("threshold_trials"):
+        lo, hi = m["threshold_observed_ci"]
+        how += (f"; {m['threshold_trials_succeeded']} of those {m['threshold_trials']} succeeded "
+                f"[{lo:.2f}, {hi:.2f}]{' (under the chance asked for)' if m['threshold_observed_short'] else ''}")
     print(f"[train_baseline] gate on {m['gate_targets']} held-out training goals: greedy "
           f"{m['gate_greedy_success']:.3f} [{m['gate_greedy_ci'][0]:.3f}, {m['gate_greedy_ci'][1]:.3f}] vs random "
           f"{m['gate_random_success']:.3f} [{m['gate_random_ci'][0]:.3f}, {m['gate_random_ci'][1]:.3f}]: "

@@ -22,10 +22,11 @@ class BaselineNets:
     do not depend on it.
     """
 
-    def __init__(self, method: str, goal_input: bool, settings: QNetSettings | None = None):
-        self.method, self.goal_input = method, goal_input
+    def __init__(self, method: str, goal_input: bool, settings: QNetSettings | None = None,
+                 precision: str = "fp32"):
+        self.method, self.goal_input, self.precision = method, goal_input, precision
         self.settings = settings or QNetSettings()
-        self.grasp, self.push = GoalQNet(self.settings), GoalQNet(self.settings)
+        self.grasp, self.push = GoalQNet(self.settings, precision), GoalQNet(self.settings, precision)
 
     def goal_channel(self, mask: np.ndarray) -> np.ndarray:
         return mask if self.goal_input else np.zeros_like(mask)
@@ -50,7 +51,7 @@ class BaselineNets:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(path.suffix + ".tmp")
         torch.save({"format": CHECKPOINT_FORMAT, "method": self.method, "goal_input": self.goal_input,
-                    "settings": asdict(self.settings), "grasp": self.grasp.state_dict(),
+                    "settings": asdict(self.settings), "precision": self.precision, "grasp": self.grasp.state_dict(),
                     "push": self.push.state_dict(), **(extra or {})}, tmp)
         tmp.replace(path)  # a killed run never leaves half a checkpoint
         return path
@@ -67,7 +68,8 @@ class BaselineNets:
                              f"with epg.models.checkpoint.load_checkpoint")
         s = ck["settings"]
         nets = cls(ck["method"], ck["goal_input"], QNetSettings(**{**s, "layers_per_block":
-                                                                   tuple(s["layers_per_block"])}))
+                                                                   tuple(s["layers_per_block"])}),
+                   ck.get("precision", "fp32"))  # the precision it was trained in (before it was kept: fp32)
         nets.grasp.load_state_dict(ck["grasp"])
         nets.push.load_state_dict(ck["push"])
         # a loaded checkpoint is for inference: channels-last weights make the 18-orientation forward 1.09x (one

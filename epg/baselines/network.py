@@ -24,6 +24,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from epg.models.configuration import HEIGHT_SCALE_PER_M
+from epg.precision import autocast, check_precision, full_precision
 
 
 @dataclass(frozen=True)
@@ -84,10 +85,14 @@ def rotate(images: torch.Tensor, angles: torch.Tensor) -> torch.Tensor:
 
 class GoalQNet(nn.Module):
     """``(B, 2, H, W)`` [height map, goal mask] and one angle per sample -> ``(B, H, W)`` Q values of the action at
-    that angle at every pixel. ``q_maps`` gives all orientations of one observation."""
+    that angle at every pixel. ``q_maps`` gives all orientations of one observation.
 
-    def __init__(self, settings: QNetSettings | None = None):
+    ``precision`` "bf16": the rotation and the dense trunk run in bfloat16 under autocast, the 1x1 head in float32,
+    so the Q values (which the policies rank and the losses regress) are float32 (``epg.precision``)."""
+
+    def __init__(self, settings: QNetSettings | None = None, precision: str = "fp32"):
         super().__init__()
+        self.precision = check_precision(precision, "precision")
         self.settings = s = (settings or QNetSettings()).validate()
         self.trunk, c, self.stride = _dense_trunk(2, s)
         self.head = nn.Sequential(nn.Conv2d(c, s.head_width, 1), nn.BatchNorm2d(s.head_width), nn.ReLU(inplace=True),
@@ -102,7 +107,10 @@ class GoalQNet(nn.Module):
         h, w = x.shape[-2:]
         pad = _pad_for(h, self.stride)  # so that no part of the scene leaves the frame when rotated
         xp = F.pad(x, (pad, pad, pad, pad))
-        q = self.head(self.trunk(rotate(xp, -angles)))
+        with autocast(self.precision, x.device):
+            features = self.trunk(rotate(xp, -angles))
+        with full_precision(x.device):
+            q = self.head(features.float())
         q = F.interpolate(q, size=xp.shape[-2:], mode="bilinear", align_corners=False)
         return rotate(q, angles)[:, 0, pad:pad + h, pad:pad + w]
 

@@ -135,14 +135,24 @@ def calibrate(greedy: list[tuple[float, bool]], chance: float, fallback: float) 
 
 def gate_metrics(result: GateResult, chance: float, fallback: float) -> dict:
     """The gate's rates and the threshold calibrated on its greedy trials (``chance`` 0: ``fallback``, not
-    calibrated), as the training stage reports them."""
+    calibrated), as the training stage reports them.
+
+    Beside the fitted chance at the threshold, how the trials at or above it did (``threshold_trials_succeeded``
+    of ``threshold_trials``, their 95 % Wilson interval ``threshold_observed_ci``): a two-parameter curve fitted to
+    all trials can reach the chance asked for where the few trials at the top fall short of it (Xu on 2026-12-25:
+    fitted 0.80, 12 of 18 succeeded). ``threshold_observed_short``: that interval lies wholly under ``chance``, so
+    the trials contradict the fit there (the reports say so beside "reached")."""
     m = result.rates()
     if chance <= 0:
         return {**m, "threshold": fallback, "threshold_calibrated": False}
     t, fitted, n, met = calibrate(result.greedy, chance, fallback)
+    above = [ok for score, ok in result.greedy if np.clip(score, 0.0, 1.0) >= t] if n else []
+    k = int(sum(above))
+    lo, hi = wilson(k, len(above))
     return {**m, "threshold": t, "threshold_calibrated": len(result.greedy) >= MIN_ABOVE,
             "threshold_chance_reached": met, "threshold_fitted_chance": fitted if n else None,
-            "threshold_trials": n, "threshold_min_trials": MIN_ABOVE}
+            "threshold_trials": n, "threshold_min_trials": MIN_ABOVE, "threshold_trials_succeeded": k,
+            "threshold_observed_ci": [lo, hi], "threshold_observed_short": bool(above) and hi < chance}
 
 
 def run_gate(sim, grasp, masks, n_targets: int, min_objects: int, max_objects: int, rng: np.random.Generator,

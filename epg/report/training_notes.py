@@ -40,6 +40,17 @@ def warm_start_note(m: dict) -> str:
             f"{before:.3f} -> {after:.3f}.")
 
 
+def observed_note(m: dict) -> str:
+    """How the greedy trials at or above the calibrated threshold did (``epg.evaluation.gate.gate_metrics``)."""
+    n, k = m.get("threshold_trials"), m.get("threshold_trials_succeeded")
+    if not n or k is None:
+        return ""
+    lo, hi = m["threshold_observed_ci"]
+    short = (" **(wholly under the chance asked for: the trials contradict the fitted curve there)**"
+             if m.get("threshold_observed_short") else "")
+    return f"; of those {n} trials {k} succeeded ({rate(k / n)} [{100 * lo:.0f}, {100 * hi:.0f}]){short}"
+
+
 def gate_note(m: dict) -> str:
     """The learning gate (``epg.baselines.gate``): greedy vs random grasps on held-out training scenes."""
     if "gate_passed" not in m:
@@ -51,11 +62,12 @@ def gate_note(m: dict) -> str:
     elif m.get("threshold_chance_reached"):
         threshold = (f"calibrated grasp threshold: score >= {m['threshold']:.3f} (fitted chance of success there "
                      f"{rate(m.get('threshold_fitted_chance'))}; {m.get('threshold_trials')} of the greedy trials "
-                     f"at or above it)")
+                     f"at or above it{observed_note(m)})")
     else:
         threshold = (f"no score reached the calibration's chance of success: grasp threshold score >= "
                      f"{m['threshold']:.3f}, the highest score with {m.get('threshold_min_trials', 10)} greedy trials "
-                     f"at or above it (fitted chance {rate(m.get('threshold_fitted_chance'))} there)")
+                     f"at or above it (fitted chance {rate(m.get('threshold_fitted_chance'))} there"
+                     f"{observed_note(m)})")
     return (f" Learning gate on {m['gate_targets']} goals of held-out training scenes: greedy grasps "
             f"{rate(m['gate_greedy_success'])} [{100 * g[0]:.0f}, {100 * g[1]:.0f}] vs random grasps on the goal's "
             f"mask {rate(m['gate_random_success'])} [{100 * r[0]:.0f}, {100 * r[1]:.0f}]: {verdict}; {threshold}.")
@@ -74,7 +86,7 @@ def tau_note(m: dict) -> str:
                 f"goal's mask {rate(m['gate_random_success'])} [{100 * r[0]:.0f}, {100 * r[1]:.0f}] "
                 f"({'greedy ahead' if m['gate_passed'] else '**greedy not ahead**'}).")
     there = (f"fitted chance of success there {rate(m.get('threshold_fitted_chance'))}, "
-             f"{m.get('threshold_trials')} trials at or above it")
+             f"{m.get('threshold_trials')} trials at or above it{observed_note(m)}")
     if m.get("threshold_calibrated") and m.get("threshold_chance_reached"):
         return (f"{gate} Calibrated grasp threshold: CriticNet score >= {m['threshold']:.3f} ({there}; `push.tau` "
                 f"{rate(m.get('tau'))} asked).")

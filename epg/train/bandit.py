@@ -43,7 +43,8 @@ def bandit_env(sim: PushGraspSim, grasp, pushnet: torch.nn.Module, ps: PushSetti
                        ps.max_objects, "train", env_rng)
     batch = ps.batch_size if ms.equivariant else ps.twin_batch_size
     learner = PushLearner(pushnet, sim.space, ps.lr, ps.huber_delta, batch, ps.replay_size,
-                          augment=not ms.equivariant, rng=learn_rng, rotations=ps.twin_rotations)
+                          augment=not ms.equivariant, rng=learn_rng, rotations=ps.twin_rotations,
+                          precision=ps.precision)
     return env, learner
 
 

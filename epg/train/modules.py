@@ -9,6 +9,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from epg.precision import full_precision
 from epg.train.metrics import calibration, roc_auc
 
 
@@ -74,7 +75,7 @@ class GraspNetModule(_StepOne):
 
     def training_step(self, batch, batch_idx):
         height, index, target, valid = batch
-        logits = self._gather(self.net(height), index)
+        logits = self._gather(self.net(height), index).float()  # bf16-mixed: the loss in float32
         loss = F.binary_cross_entropy_with_logits(logits[valid], target[valid])
         return self._guard(loss)
 
@@ -85,7 +86,8 @@ class GraspNetModule(_StepOne):
 
     def validation_step(self, batch, batch_idx):
         height, index, target, valid = batch
-        p = torch.sigmoid(self._gather(self.net(height), index))
+        with full_precision(height.device):  # validated as it is used: in float32, whatever the training's precision
+            p = torch.sigmoid(self._gather(self.net(height), index))
         self._val_scores.append(p[valid].detach().cpu().numpy())
         self._val_labels.append(target[valid].cpu().numpy())
 
@@ -97,10 +99,11 @@ class CriticNetModule(_StepOne):
 
     def training_step(self, batch, batch_idx):
         maps, y = batch
-        loss = F.mse_loss(torch.sigmoid(self.net(maps)), y)
+        loss = F.mse_loss(torch.sigmoid(self.net(maps).float()), y)
         return self._guard(loss)
 
     def validation_step(self, batch, batch_idx):
         maps, y = batch
-        self._val_scores.append(torch.sigmoid(self.net(maps)).detach().cpu().numpy())
+        with full_precision(maps.device):
+            self._val_scores.append(torch.sigmoid(self.net(maps)).detach().cpu().numpy())
         self._val_labels.append(y.cpu().numpy())

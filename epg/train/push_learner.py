@@ -19,6 +19,7 @@ from epg.devices import device_of
 from epg.models.augmentation import random_rotation_deg, rotation_augment
 from epg.models.inputs import critic_inputs
 from epg.policy.episodes import Transition
+from epg.precision import autocast, check_precision
 
 
 class PushLearner:
@@ -28,11 +29,13 @@ class PushLearner:
     random rotation)."""
 
     def __init__(self, pushnet: torch.nn.Module, space: ActionSpace, lr: float, huber_delta: float, batch_size: int,
-                 replay_size: int, augment: bool, rng: np.random.Generator, rotations: int = 1):
+                 replay_size: int, augment: bool, rng: np.random.Generator, rotations: int = 1,
+                 precision: str = "fp32"):
         if rotations < 1 or space.n_push % rotations:
             raise ValueError(f"rotations must divide the {space.n_push} push directions (got {rotations})")
         self.net, self.space, self.delta, self.batch_size = pushnet.train(), space, huber_delta, batch_size
         self.augment, self.rng, self.rotations = augment, rng, rotations
+        self.precision = check_precision(precision, "precision")
         self.opt = torch.optim.Adam(pushnet.parameters(), lr=lr)
         self.replay: deque[Transition] = deque(maxlen=replay_size)
 
@@ -70,9 +73,10 @@ class PushLearner:
         labels = torch.from_numpy(np.stack([t.labels for t in batch]).astype(np.int64)).to(dev)
         target = torch.tensor([t.target for t in batch], device=dev)
         tmask = (labels == target[:, None, None]).to(torch.float32)[:, None]
-        q = self.net(height, tmask, labels, target)
+        with autocast(self.precision, dev):  # bf16: the convolutions in bfloat16 (epg.precision)
+            q = self.net(height, tmask, labels, target)
         k, r, c = (torch.tensor(v, device=dev) for v in zip(*(t.action for t in batch), strict=True))
-        q_a = q[torch.arange(len(batch), device=dev), k, r, c]
+        q_a = q[torch.arange(len(batch), device=dev), k, r, c].float()
         reward = torch.tensor([t.reward for t in batch], dtype=q_a.dtype, device=dev)
         loss = huber(q_a, reward, self.delta)
         self.opt.zero_grad(set_to_none=True)

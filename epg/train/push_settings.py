@@ -62,6 +62,9 @@ class PushSettings:  # step 2 (train_push) and the decision rule (evaluation)
     random rotation). The equivariant PushNet ignores it."""
     seed: int = 0
     threads: int = 2
+    precision: str = "bf16"  # PushNet's updates in bfloat16 mixed precision (1.7x on 2 cores); fp32
+    """Arithmetic of PushNet's bandit updates: "bf16" (convolutions in bfloat16 under autocast, the loss and the
+    weights in float32; ``epg.precision``) or "fp32". PushNet's maps for a greedy choice are float32 either way."""
 
     def validate(self) -> PushSettings:
         from epg.devices import ACCELERATORS
@@ -95,6 +98,9 @@ class PushSettings:  # step 2 (train_push) and the decision rule (evaluation)
             raise ValueError("push.eval_targets must be >= 0 and push.eval_objects counts >= 2")
         if self.accelerator not in ACCELERATORS:
             raise ValueError(f"push.accelerator must be one of {ACCELERATORS} (got {self.accelerator!r})")
+        from epg.precision import check_precision
+
+        check_precision(self.precision, "push.precision")
         return self
 
     def epsilon(self, step: int) -> float:

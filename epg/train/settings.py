@@ -57,6 +57,9 @@ class TrainSettings:
     """DataLoader worker processes (each opens the store itself); the nets dominate the cost on CPU."""
     threads: int = 2
     """torch CPU threads."""
+    precision: str = "bf16"  # bf16: mixed precision (1.65x per C6 GraspNet step on 2 cores); fp32
+    """Arithmetic of training: "bf16" (Lightning's bf16-mixed: convolutions in bfloat16, weights and losses in
+    float32; ``epg.precision``) or "fp32". A difference from the paper, which does not say."""
 
     def validate(self) -> TrainSettings:
         for name in ("epochs", "batch_size", "max_labels_per_crop", "threads"):
@@ -72,6 +75,9 @@ class TrainSettings:
 
         if self.accelerator not in ACCELERATORS:
             raise ValueError(f"accelerator must be one of {ACCELERATORS} (got {self.accelerator!r})")
+        from epg.precision import check_precision
+
+        check_precision(self.precision, "precision")
         if self.strategy not in STRATEGIES:
             raise ValueError(f"strategy must be one of {STRATEGIES} (got {self.strategy!r})")
         if self.devices < 1 or self.num_nodes < 1:
