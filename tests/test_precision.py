@@ -56,3 +56,48 @@ def test_a_baseline_checkpoint_keeps_the_precision_it_was_trained_in(tmp_path):
     del ck["precision"]  # a checkpoint from before precision was kept: float32, as it was trained
     torch.save(ck, tmp_path / "old.pt")
     assert BaselineNets.load(tmp_path / "old.pt").grasp.precision == "fp32"
+
+
+def test_pushnets_graph_is_the_same_in_bf16_as_in_float32():
+    """Under bfloat16 autocast (PushNet's bandit updates) the object graph's edges come from float32 masks: summed in
+    bfloat16, a 750 px mask's centroid row comes out 111.5 instead of 112.0, and a distance of 58.002 px comes out
+    58.0 (bfloat16's step there is 0.25 px), across a threshold between the two."""
+    from epg.models.configuration import ModelSettings
+    from epg.models.factory import build_pushnet
+
+    size = 128
+    net = build_pushnet(ModelSettings(image_size=size, push_unet1_widths=(2, 2), push_unet2_widths=(2, 2),
+                                      push_graph_fields=2, critic_widths=(2,), graph_edge_threshold_px=58.001)).eval()
+    labels = torch.zeros(1, size, size, dtype=torch.int64)
+    labels[0, 98:128, 98:128] = 1  # the target, centroid (112.5, 112.5)
+    labels[0, 100:125, 40:70] = 2  # centroid (112, 54.5): 58.002 px away
+    seen = []
+    net.attention.register_forward_hook(lambda mod, args, out: seen.append(args[1].clone()))
+    height = torch.rand(1, 1, size, size) * 0.05
+    tmask = (labels == 1).float()[:, None]
+    with torch.no_grad():
+        net(height, tmask, labels, torch.tensor([1]))
+        with autocast("bf16"):
+            net(height, tmask, labels, torch.tensor([1]))
+    assert not seen[0][0, 0, 1]  # no edge: 58.002 px is over the threshold
+    assert torch.equal(seen[0], seen[1])
+
+
+def test_a_bf16_pushnet_update_gives_a_float32_loss_and_learns(tmp_path):
+    from epg.action_space import ActionSpace
+    from epg.models.configuration import ModelSettings
+    from epg.models.factory import build_pushnet
+    from epg.policy.episodes import Transition
+    from epg.train.push_learner import PushLearner
+
+    ms = ModelSettings(image_size=32, push_unet1_widths=(2, 2), push_unet2_widths=(2, 2), push_graph_fields=2,
+                       critic_widths=(2,))
+    torch.manual_seed(0)
+    learner = PushLearner(build_pushnet(ms), ActionSpace(image_size=32), 1e-2, 1.0, 1, 4, augment=False,
+                          rng=np.random.default_rng(0), precision="bf16")
+    labels = np.zeros((32, 32), np.int64)
+    labels[10:20, 10:20] = 1
+    learner.add(Transition(np.full((32, 32), 0.02, np.float32), labels, 1, (3, 15, 15), 1.0))
+    losses = [learner.update() for _ in range(30)]
+    assert all(np.isfinite(losses)) and isinstance(losses[0], float)
+    assert losses[-1] < 0.5 * losses[0]

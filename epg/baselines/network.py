@@ -87,8 +87,8 @@ class GoalQNet(nn.Module):
     """``(B, 2, H, W)`` [height map, goal mask] and one angle per sample -> ``(B, H, W)`` Q values of the action at
     that angle at every pixel. ``q_maps`` gives all orientations of one observation.
 
-    ``precision`` "bf16": the rotation and the dense trunk run in bfloat16 under autocast, the 1x1 head in float32,
-    so the Q values (which the policies rank and the losses regress) are float32 (``epg.precision``)."""
+    ``precision`` "bf16": the dense trunk runs in bfloat16 under autocast; the rotations and the 1x1 head run in
+    float32, so the Q values (which the policies rank and the losses regress) are float32 (``epg.precision``)."""
 
     def __init__(self, settings: QNetSettings | None = None, precision: str = "fp32"):
         super().__init__()
@@ -107,8 +107,9 @@ class GoalQNet(nn.Module):
         h, w = x.shape[-2:]
         pad = _pad_for(h, self.stride)  # so that no part of the scene leaves the frame when rotated
         xp = F.pad(x, (pad, pad, pad, pad))
+        rotated = rotate(xp, -angles)  # float32, as the map's rotation back: the two stay exact inverses
         with autocast(self.precision, x.device):
-            features = self.trunk(rotate(xp, -angles))
+            features = self.trunk(rotated)
         with full_precision(x.device):
             q = self.head(features.float())
         q = F.interpolate(q, size=xp.shape[-2:], mode="bilinear", align_corners=False)

@@ -89,7 +89,7 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
     it (the net's surest grasps, ``epg.baselines.gate.calibrate``). 0: no calibration."""
     seed: int = 0
     threads: int = 2
-    precision: str = "bf16"  # the Q-nets' trunks in bfloat16 (3x per 18-orientation forward on 2 cores); fp32
+    precision: str = "bf16"  # the Q-nets' trunks in bfloat16 (1.6x per 18-orientation forward on 2 cores); fp32
     """Arithmetic of the baselines' Q-networks, in training and (kept in the checkpoint) in evaluation: "bf16" (the
     dense trunk in bfloat16 under autocast, the 1x1 head and so every Q value in float32; ``epg.precision``) or
     "fp32". A difference from both papers, which train in float32."""

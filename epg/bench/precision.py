@@ -122,7 +122,8 @@ def main(argv: list[str] | None = None) -> None:
 
 def _cpu_bf16() -> str:
     try:
-        flags = open("/proc/cpuinfo").read()
+        with open("/proc/cpuinfo") as f:
+            flags = f.read()
     except OSError:
         return "unknown"
     found = [f for f in ("avx512_bf16", "amx_bf16") if f in flags]

@@ -140,8 +140,9 @@ def gate_metrics(result: GateResult, chance: float, fallback: float) -> dict:
     Beside the fitted chance at the threshold, how the trials at or above it did (``threshold_trials_succeeded``
     of ``threshold_trials``, their 95 % Wilson interval ``threshold_observed_ci``): a two-parameter curve fitted to
     all trials can reach the chance asked for where the few trials at the top fall short of it (Xu on 2026-12-25:
-    fitted 0.80, 12 of 18 succeeded). ``threshold_observed_short``: that interval lies wholly under ``chance``, so
-    the trials contradict the fit there (the reports say so beside "reached")."""
+    fitted 0.80, 12 of 18 succeeded). ``threshold_observed_short``: the fitted curve reached ``chance`` but that
+    interval lies wholly under it, so the trials contradict the fit there (the reports say so beside "reached");
+    the threshold itself is the fit's."""
     m = result.rates()
     if chance <= 0:
         return {**m, "threshold": fallback, "threshold_calibrated": False}
@@ -152,7 +153,7 @@ def gate_metrics(result: GateResult, chance: float, fallback: float) -> dict:
     return {**m, "threshold": t, "threshold_calibrated": len(result.greedy) >= MIN_ABOVE,
             "threshold_chance_reached": met, "threshold_fitted_chance": fitted if n else None,
             "threshold_trials": n, "threshold_min_trials": MIN_ABOVE, "threshold_trials_succeeded": k,
-            "threshold_observed_ci": [lo, hi], "threshold_observed_short": bool(above) and hi < chance}
+            "threshold_observed_ci": [lo, hi], "threshold_observed_short": bool(met and above and hi < chance)}
 
 
 def run_gate(sim, grasp, masks, n_targets: int, min_objects: int, max_objects: int, rng: np.random.Generator,

@@ -55,7 +55,9 @@ class _PushWiring(nn.Module):
         """
         target_mask = target_mask.to(height.dtype)
         feats = self.unet1(torch.cat([height * HEIGHT_SCALE_PER_M, target_mask], dim=1))
-        masks = object_masks(labels).to(feats.dtype)
+        # float32 masks whatever the features' precision: the graph's areas and centroids (and so its edges) are
+        # the same under bfloat16 autocast (PushNet's bandit updates, epg.precision) as when it acts in float32
+        masks = object_masks(labels).float()
         if target_id is None:
             target = target_index(masks, target_mask)
         else:

@@ -15,7 +15,7 @@ from lightning.pytorch.callbacks import TQDMProgressBar
 
 from epg.devices import resolve_device
 from epg.models.checkpoint import save_checkpoint
-from epg.precision import lightning_precision
+from epg.precision import check_device_supports, lightning_precision
 from epg.report.curves import plot_curves
 from epg.train.seeding import seed_everything  # noqa: F401  (the stages' seeding, re-exported)
 
@@ -76,6 +76,7 @@ def fit(module, data: L.LightningDataModule, settings, model_settings, checkpoin
     # the tqdm bar (not rich's) also shows progress when the output goes to a log file
     bar = TQDMProgressBar(refresh_rate=10)
     device = resolve_device(settings.accelerator)
+    check_device_supports(settings.precision, device)
     trainer = L.Trainer(max_epochs=settings.epochs, accelerator="gpu" if device.type == "cuda" else "cpu",
                         precision=lightning_precision(settings.precision),
                         devices=settings.devices, num_nodes=settings.num_nodes, strategy=settings.strategy,

@@ -62,7 +62,7 @@ class PushSettings:  # step 2 (train_push) and the decision rule (evaluation)
     random rotation). The equivariant PushNet ignores it."""
     seed: int = 0
     threads: int = 2
-    precision: str = "bf16"  # PushNet's updates in bfloat16 mixed precision (1.7x on 2 cores); fp32
+    precision: str = "bf16"  # PushNet's updates in bfloat16 mixed precision (1.4-1.6x on 2 cores); fp32
     """Arithmetic of PushNet's bandit updates: "bf16" (convolutions in bfloat16 under autocast, the loss and the
     weights in float32; ``epg.precision``) or "fp32". PushNet's maps for a greedy choice are float32 either way."""
 

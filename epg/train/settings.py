@@ -57,7 +57,7 @@ class TrainSettings:
     """DataLoader worker processes (each opens the store itself); the nets dominate the cost on CPU."""
     threads: int = 2
     """torch CPU threads."""
-    precision: str = "bf16"  # bf16: mixed precision (1.65x per C6 GraspNet step on 2 cores); fp32
+    precision: str = "bf16"  # bf16: mixed precision (a C6 training step 1.2-1.9x faster on 2 cores); fp32
     """Arithmetic of training: "bf16" (Lightning's bf16-mixed: convolutions in bfloat16, weights and losses in
     float32; ``epg.precision``) or "fp32". A difference from the paper, which does not say."""
 

@@ -87,7 +87,7 @@ train_grasp:
   augment: null            # null: rotation augmentation for the twins only
   num_workers: 0
   threads: 2
-  precision: bf16          # bf16: mixed precision (1.65x per C6 GraspNet step on 2 cores); fp32
+  precision: bf16          # bf16: mixed precision (a C6 training step 1.2-1.9x faster on 2 cores); fp32
 
 train_critic:
   epochs: 10               # the budget cap (EPG's validation AUC still crept up at 12 epochs, 2,400 steps); ~17 s each
@@ -110,7 +110,7 @@ train_critic:
   augment: null            # null: rotation augmentation for the twins only
   num_workers: 0
   threads: 2
-  precision: bf16          # bf16: mixed precision (1.65x per C6 GraspNet step on 2 cores); fp32
+  precision: bf16          # bf16: mixed precision (a C6 training step 1.2-1.9x faster on 2 cores); fp32
 
 push:                      # step 2 (train_push) and the decision rule (evaluation)
   max: 5                   # pushes allowed per target before the grasp is forced (paper: 5); 0 = never push
@@ -140,7 +140,7 @@ push:                      # step 2 (train_push) and the decision rule (evaluati
   twin_rotations: 1        # the non-equivariant twin's rotated copies per push (6: 60 degrees apart, 3x the time)
   seed: 0
   threads: 2
-  precision: bf16          # PushNet's updates in bfloat16 mixed precision (1.7x on 2 cores); fp32
+  precision: bf16          # PushNet's updates in bfloat16 mixed precision (1.4-1.6x on 2 cores); fp32
 
 baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulator (epg/baselines; sources: docstrings)
   steps: 400               # simulated actions per baseline, its three stages together (paper profile: 6000)
@@ -174,7 +174,7 @@ baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulato
   calibration_success: 0.8  # the calibrated threshold: the score whose fitted chance of success is this
   seed: 0
   threads: 2
-  precision: bf16          # the Q-nets' trunks in bfloat16 (3x per 18-orientation forward on 2 cores); fp32
+  precision: bf16          # the Q-nets' trunks in bfloat16 (1.6x per 18-orientation forward on 2 cores); fp32
 
 executor:                  # where collect and evaluation run tasks (epg/execution.py); results do not depend on it
   kind: pool               # pool: local processes; ray: Ray tasks (README: "Running the paper profile on a cluster")

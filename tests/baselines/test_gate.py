@@ -1,5 +1,7 @@
 """The baselines' learning gate and threshold calibration (epg.baselines.gate)."""
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -219,19 +221,21 @@ def test_the_metrics_show_how_the_trials_at_the_threshold_did_beside_the_fitted_
 
     rng = np.random.default_rng(0)
     q = rng.uniform(0, 1, 150)
-    ok = rng.random(150) < 0.2 + 0.75 * q  # rises to 0.95: the fit crosses 0.8 near q = 0.8
+    ok = rng.random(150) < 0.2 + 0.75 * q  # rises to 0.95 at the top
+    q = q * 1.2 - 0.1  # scores outside [0, 1], which the calibration clips as the rule does
     m = gate_metrics(GateResult(list(zip(q.tolist(), ok.tolist(), strict=True)), [False] * 150), 0.8, 0.5)
-    above = q >= m["threshold"]
+    json.dumps(m)  # as the stage writes it
+    above = np.clip(q, 0, 1) >= m["threshold"]
     assert m["threshold_trials"] == above.sum()
     assert m["threshold_trials_succeeded"] == ok[above].sum()
     lo, hi = m["threshold_observed_ci"]
     assert lo <= ok[above].mean() <= hi
-    assert m["threshold_observed_short"] == (hi < 0.8)
+    assert m["threshold_observed_short"] == (m["threshold_chance_reached"] and hi < 0.8)
     # trials that never succeed at the top: the fit may still be pulled up by the rest, the interval says no
     q2 = np.concatenate([np.linspace(0, 0.7, 120), np.linspace(0.7, 1, 30)])
     ok2 = np.concatenate([np.linspace(0, 0.7, 120) > 0.35, np.arange(30) % 2 == 0])
     m2 = gate_metrics(GateResult(list(zip(q2.tolist(), ok2.tolist(), strict=True)), [False] * 150), 0.8, 0.5)
     n2 = int((q2 >= m2["threshold"]).sum())
     assert m2["threshold_trials"] == n2 and m2["threshold_trials_succeeded"] == int(ok2[q2 >= m2["threshold"]].sum())
-    assert m2["threshold_observed_short"] == (m2["threshold_observed_ci"][1] < 0.8)
+    assert m2["threshold_chance_reached"] and m2["threshold_observed_ci"][1] < 0.8
     assert m2["threshold_observed_short"]  # half of the top 30 succeed: [33, 67] is wholly under 80
