@@ -15,6 +15,7 @@ baselines:
   max_pushes: 5
   min_objects: 5
   mixed_push_steps: 600
+  precision: bf16
   push_fraction: 0.3
   push_gain_margin: 0.1
   replay_size: 500
@@ -127,6 +128,7 @@ push:
   max: 5
   max_objects: 15
   min_objects: 5
+  precision: bf16
   reach_m: 0.12
   replay_size: 500
   seed: 0
@@ -179,6 +181,7 @@ train_critic:
   num_nodes: 1
   num_workers: 0
   patience: 3
+  precision: bf16
   seed: 0
   steps_per_epoch: 200
   strategy: auto
@@ -203,6 +206,7 @@ train_grasp:
   num_nodes: 1
   num_workers: 0
   patience: 3
+  precision: bf16
   seed: 0
   steps_per_epoch: 120
   strategy: auto
