@@ -15,27 +15,16 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import statistics
-import time
 from collections.abc import Callable
 
 import torch
 import torch.nn.functional as F
 
 from epg.baselines.network import GoalQNet
+from epg.bench.nets import median_time
 from epg.models.criticnet import CRITIC_INPUTS
 from epg.models.factory import build_criticnet, build_graspnet, build_pushnet
 from epg.precision import PRECISIONS, autocast
-
-
-def _median_s(fn: Callable[[], object], repeats: int) -> float:
-    fn()  # warm-up (oneDNN picks its kernels on the first call)
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
 
 
 def _train_step(net: torch.nn.Module, inputs: Callable[[], tuple], precision: str) -> Callable[[], torch.Tensor]:
@@ -113,7 +102,7 @@ def main(argv: list[str] | None = None) -> None:
             torch.manual_seed(0)
             fn = make(p)
             outs[p] = fn()
-            times[p] = _median_s(fn, args.repeats)
+            times[p] = median_time(fn, args.repeats)
         scale = float(outs["fp32"].abs().max()) or 1.0
         diff = float((outs["fp32"] - outs["bf16"]).abs().max()) / scale
         print(f"  {name}: fp32 {1000 * times['fp32']:.0f} ms, bf16 {1000 * times['bf16']:.0f} ms "
