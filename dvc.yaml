@@ -194,6 +194,7 @@ stages:
       - epg/action_space.py
       - epg/devices.py
       - epg/evaluation/gate.py
+      - epg/evaluation/gate_tasks.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/push_gain_tasks.py
       - epg/evaluation/stats.py
@@ -426,6 +427,7 @@ stages:
       - epg/action_space.py
       - epg/devices.py
       - epg/evaluation/gate.py
+      - epg/evaluation/gate_tasks.py
       - epg/evaluation/push_gain.py
       - epg/evaluation/push_gain_tasks.py
       - epg/evaluation/stats.py
@@ -530,9 +532,11 @@ stages:
     deps:
       - data/grasps.zarr
       - epg/action_space.py
+      - epg/baselines/factory.py
       - epg/baselines/gate.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
+      - epg/baselines/occupancy.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/baselines/train.py
@@ -541,8 +545,12 @@ stages:
       - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/gate.py
+      - epg/evaluation/gate_tasks.py
       - epg/evaluation/stats.py
+      - epg/execution.py
       - epg/gripper_geometry.py
+      - epg/methods/__init__.py
+      - epg/methods/spec.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
       - epg/models/checkpoint.py
@@ -557,6 +565,7 @@ stages:
       - epg/models/unet.py
       - epg/policy/decision.py
       - epg/policy/episodes.py
+      - epg/policy/factory.py
       - epg/policy/grasp_module.py
       - epg/policy/grasping.py
       - epg/policy/imagination.py
@@ -630,9 +639,11 @@ stages:
     deps:
       - data/grasps.zarr
       - epg/action_space.py
+      - epg/baselines/factory.py
       - epg/baselines/gate.py
       - epg/baselines/nets.py
       - epg/baselines/network.py
+      - epg/baselines/occupancy.py
       - epg/baselines/policy.py
       - epg/baselines/settings.py
       - epg/baselines/train.py
@@ -641,8 +652,12 @@ stages:
       - epg/data/store.py
       - epg/devices.py
       - epg/evaluation/gate.py
+      - epg/evaluation/gate_tasks.py
       - epg/evaluation/stats.py
+      - epg/execution.py
       - epg/gripper_geometry.py
+      - epg/methods/__init__.py
+      - epg/methods/spec.py
       - epg/models/__init__.py
       - epg/models/augmentation.py
       - epg/models/checkpoint.py
@@ -657,6 +672,7 @@ stages:
       - epg/models/unet.py
       - epg/policy/decision.py
       - epg/policy/episodes.py
+      - epg/policy/factory.py
       - epg/policy/grasp_module.py
       - epg/policy/grasping.py
       - epg/policy/imagination.py

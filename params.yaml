@@ -175,6 +175,7 @@ baselines:
   gate_min_objects: 10
   gate_max_objects: 25
   calibration_success: 0.8
+  workers: 0
   seed: 0
   threads: 2
   precision: bf16

@@ -10,10 +10,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from epg.baselines.factory import q_grasp_module
 from epg.baselines.nets import BaselineNets
 from epg.baselines.network import QNetSettings
 from epg.baselines.settings import METHODS, BaselineSettings
 from epg.baselines.train import BaselineTrainer
+from epg.evaluation.gate_tasks import GateSetup, run_gate_tasks
+from epg.execution import ExecutorSettings
 from epg.report.baseline_curves import plot_baseline_curves
 from epg.sim.config import SimSettings
 from epg.sim.env import PushGraspSim
@@ -56,7 +59,8 @@ def main(argv: list[str] | None = None) -> None:
         trainer = BaselineTrainer(sim, nets, bs, sim_s.push_distance_m, reach, np.random.default_rng(bs.seed),
                                   SimMasks())
         history = trainer.run(lambda row: (history_rows.append(row), on_step(row)))
-        gate, trials = _gate(sim, nets, bs, args.method)
+        nets.save(out, {})  # the gate's workers load the trained nets from here
+        gate, trials = _gate(sim_s, out, bs, section(params, "executor", ExecutorSettings), args.method)
         nets.save(out, {"threshold": gate["threshold"], "gate": gate, "gate_trials": trials})
         reports.mkdir(parents=True, exist_ok=True)
         _write_curve(history, reports / "curve.csv")
@@ -65,16 +69,20 @@ def main(argv: list[str] | None = None) -> None:
                artifacts=(out,))
 
 
-def _gate(sim, nets: BaselineNets, bs: BaselineSettings, method: str) -> tuple[dict, list]:
+def _gate(sim_s: SimSettings, checkpoint: Path, bs: BaselineSettings, ex: ExecutorSettings, method: str
+          ) -> tuple[dict, list]:
     """The learning gate and the calibrated grasp threshold (``epg.baselines.gate``) on held-out training scenes
-    drawn from their own random stream: (metrics, the greedy trials as (Q, success))."""
-    from epg.baselines.gate import MIN_ABOVE, gate_metrics, run_gate
-    from epg.baselines.policy import QGraspModule
+    drawn from their own random stream, the piles as tasks on the executor (``baselines.workers``; each worker
+    loads the trained nets from ``checkpoint``): (metrics, the greedy trials as (Q, success))."""
+    from epg.baselines.gate import MIN_ABOVE, MIN_MASK_PX, gate_metrics
 
     if not bs.gate_targets:
         return {"threshold": bs.grasp_q_threshold, "threshold_calibrated": False}, []
-    result = run_gate(sim, QGraspModule(nets, sim.space), SimMasks(), bs.gate_targets, bs.gate_min_objects,
-                      bs.gate_max_objects, np.random.default_rng([bs.seed, 2]), desc=f"gate {method}")
+    seed = int(np.random.default_rng([bs.seed, 2]).integers(2**31))  # as run_gate draws it from this stream
+    setup = GateSetup(sim_s, f"{q_grasp_module.__module__}:{q_grasp_module.__name__}",
+                      (str(checkpoint.resolve()),), "sim", bs.gate_min_objects, bs.gate_max_objects, seed,
+                      min_mask_px=MIN_MASK_PX)
+    result = run_gate_tasks(setup, bs.gate_targets, bs.workers, ex, desc=f"gate {method}")
     m = gate_metrics(result, bs.calibration_success, bs.grasp_q_threshold)
     if not m["threshold_calibrated"]:
         how = "not calibrated: baselines.grasp_q_threshold"

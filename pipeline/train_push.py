@@ -12,14 +12,14 @@ import numpy as np
 import torch
 
 from epg.devices import resolve_device
-from epg.evaluation.gate import gate_metrics, run_gate
+from epg.evaluation.gate import gate_metrics
+from epg.evaluation.gate_tasks import GateSetup, epg_grasp_module, run_gate_tasks
 from epg.evaluation.push_gain_tasks import PUSHERS, CheckSetup
 from epg.models.checkpoint import critic_crop_px, load_checkpoint, save_checkpoint
 from epg.policy.grasp_module import EPGGraspModule
 from epg.report.draw import save_png
 from epg.report.episodes import bandit_episode_pair
 from epg.sim.env import PushGraspSim
-from epg.sim.masks import mask_source
 from epg.train.bandit import bandit_env, new_bandit, push_metrics, write_curve
 from epg.train.push_learner import CriticFineTuner
 from epg.train.push_train import train_push
@@ -72,7 +72,8 @@ def main(argv: list[str] | None = None) -> None:
                                  mlflow_steps(run))
         save_checkpoint(args.out, pushnet, ms)
         save_checkpoint(args.critic_out, criticnet, c_settings, crop)
-        calibration = calibrate_tau(sim, grasp, ps)
+        gate = calibration_setup(sim_s, ps, args.graspnet, args.critic_out)
+        calibration = calibrate_tau(gate, ps, ex)
         add_to_checkpoint(args.critic_out, threshold=calibration["threshold"], calibration=calibration)
         write_curve(history, reports)
         for i, ep in enumerate(pictures):
@@ -87,20 +88,18 @@ def main(argv: list[str] | None = None) -> None:
         finish("train_push", run, metrics, reports, settings, artifacts=(args.out, args.critic_out))
 
 
-def calibrate_tau(sim, grasp: EPGGraspModule, ps) -> dict:
+def calibrate_tau(gate: GateSetup, ps, ex) -> dict:
     """The decision rule's CriticNet threshold: on ``push.calibration_targets`` goals of held-out training piles,
-    GraspNet's grasp on the goal (scored by the fine-tuned CriticNet) and a random grasp on its mask are tried
-    (``epg.evaluation.gate``); the lowest score whose fitted chance of success is at least ``push.tau`` is the
+    GraspNet's grasp on the goal (scored by the fine-tuned CriticNet, in eval mode as the evaluation scores) and a
+    random grasp on its mask are tried (``epg.evaluation.gate``; piles as tasks on the executor ``ex``, with
+    ``push.workers``); the lowest score whose fitted chance of success is at least ``push.tau`` is the
     threshold (a logistic curve fitted to the trials); where none reaches it, the highest score with 10 trials at or
     above it (as for the baselines). The same
     trials are EPG's learning gate (greedy against random grasps). ``push.tau`` itself where
     ``push.calibration_targets`` is 0, ``push.max`` is 0, or under 10 trials lie at or above any score."""
     if ps.calibration_targets == 0 or ps.max == 0:
         return {"tau": ps.tau, "threshold": ps.tau, "threshold_calibrated": False}
-    grasp.criticnet.eval()  # score as the evaluation will (training is over)
-    rng = np.random.default_rng([ps.seed, 7])
-    result = run_gate(sim, grasp, mask_source(ps.masks), ps.calibration_targets, ps.calibration_min_objects,
-                      ps.calibration_max_objects, rng, desc="calibrate tau", score=grasp.score)
+    result = run_gate_tasks(gate, ps.calibration_targets, ps.workers, ex, desc="calibrate tau")
     # under 10 trials at or above a score: push.tau itself (threshold_calibrated False); where no score reaches the
     # chance, the highest score with 10 trials at or above it, as for the baselines (epg.evaluation.gate.calibrate)
     m = {"tau": ps.tau, **gate_metrics(result, ps.tau, ps.tau)}
@@ -109,6 +108,18 @@ def calibrate_tau(sim, grasp: EPGGraspModule, ps) -> dict:
           f"there {'-' if fitted is None else f'{fitted:.0%}'}); greedy grasps {m['gate_greedy_success']:.0%} vs "
           f"random {m['gate_random_success']:.0%} on {m['gate_targets']} training goals")
     return m
+
+
+def calibration_setup(sim_s, ps, graspnet: str, critic: str) -> GateSetup:
+    """The calibration's piles: GraspNet proposes, the fine-tuned CriticNet (``critic``) scores each greedy trial."""
+    return GateSetup(sim_s, f"{epg_grasp_module.__module__}:{epg_grasp_module.__name__}",
+                     (os.path.abspath(graspnet), os.path.abspath(critic)), ps.masks, ps.calibration_min_objects,
+                     ps.calibration_max_objects, calibration_seed(ps.seed), score_with_module=True)
+
+
+def calibration_seed(seed: int) -> int:
+    """The calibration piles' seed: what ``run_gate`` draws from ``default_rng([push.seed, 7])`` in one process."""
+    return int(np.random.default_rng([seed, 7]).integers(2**31))
 
 
 def add_to_checkpoint(path: str, **items) -> None:

@@ -24,7 +24,7 @@ from epg.baselines.train import MIN_MASK_PX  # goals are masks of at least this 
 from epg.evaluation.gate import MIN_ABOVE, GateResult, calibrate, gate_metrics, logistic_fit
 from epg.evaluation.gate import run_gate as _run_gate
 
-__all__ = ["MIN_ABOVE", "GateResult", "calibrate", "gate_metrics", "logistic_fit", "run_gate"]
+__all__ = ["MIN_ABOVE", "MIN_MASK_PX", "GateResult", "calibrate", "gate_metrics", "logistic_fit", "run_gate"]
 
 
 def run_gate(sim, grasp: QGraspModule, masks, n_targets: int, min_objects: int, max_objects: int,

@@ -87,6 +87,9 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
     a logistic curve on the gate's greedy trials, is at least this (EPG grasps when CriticNet's score, a chance
     of success, reaches push.tau, 0.8); where no score gets there, the highest score with 10 trials at or above
     it (the net's surest grasps, ``epg.baselines.gate.calibrate``). 0: no calibration."""
+    workers: int = 0  # the gate's piles run as tasks on the executor; 0 = all cores; results do not depend on it
+    """Workers of the gate (its piles are tasks on the executor, ``epg.evaluation.gate_tasks``); 0 = all cores.
+    The online training itself is one sequential loop. The results do not depend on it."""
     seed: int = 0
     threads: int = 2
     precision: str = "bf16"  # the Q-nets' trunks in bfloat16 (1.6x per 18-orientation forward on 2 cores); fp32
@@ -98,6 +101,8 @@ class BaselineSettings:  # Xu et al. 2021 and Wang et al. 2022 in our simulator 
         from epg.precision import check_precision
 
         check_precision(self.precision, "baselines.precision")
+        if self.workers < 0:
+            raise ValueError(f"baselines.workers must be >= 0 (got {self.workers}); 0 = all cores")
         if self.steps < 0:
             raise ValueError(f"steps must be >= 0 (got {self.steps})")
         if not (0 <= self.grasp_fraction <= 1 and 0 <= self.push_fraction <= 1

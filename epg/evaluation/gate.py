@@ -156,41 +156,73 @@ def gate_metrics(result: GateResult, chance: float, fallback: float) -> dict:
             "threshold_observed_ci": [lo, hi], "threshold_observed_short": bool(met and above and hi < chance)}
 
 
-def run_gate(sim, grasp, masks, n_targets: int, min_objects: int, max_objects: int, rng: np.random.Generator,
-             desc: str = "gate", score: Callable | None = None, min_mask_px: int = MIN_MASK_PX) -> GateResult:
-    """Greedy and random grasp trials on ``n_targets`` goals of fresh training piles (see the module's doc).
-
-    ``grasp``: a grasp module (``propose(height, labels, target)``); ``score(height, labels, target, choice)``: the
-    score a greedy trial is recorded with (None: the proposal's ``q``); goals are masks of at least
-    ``min_mask_px`` pixels."""
-    space, result = sim.space, GateResult([], [])
-    bar = tqdm(total=n_targets, desc=desc, unit="target", dynamic_ncols=True)
-    while len(result.greedy) < n_targets:
-        sim.reset_scene(int(rng.integers(min_objects, max_objects + 1)), seed=int(rng.integers(2**31)),
-                        split="train")
-        obs = sim.observe()
-        labels = masks.labels(obs)
-        ids = [k for k in sim.objects if (m := mask_of(labels, obs.label, k)) and (labels == m).sum() >= min_mask_px]
-        if not ids:
-            continue
-        state = sim.save_state()
+def scene_trials(sim, grasp, masks, rng: np.random.Generator, min_objects: int, max_objects: int,
+                 score: Callable | None = None, min_mask_px: int = MIN_MASK_PX) -> list[tuple[float, bool, bool]]:
+    """One fresh training pile drawn from ``rng``: up to ``TARGETS_PER_SCENE`` goals, each with (greedy score,
+    greedy success, random success); [] where no mask is large enough."""
+    space, trials = sim.space, []
+    sim.reset_scene(int(rng.integers(min_objects, max_objects + 1)), seed=int(rng.integers(2**31)), split="train")
+    obs = sim.observe()
+    labels = masks.labels(obs)
+    ids = [k for k in sim.objects if (m := mask_of(labels, obs.label, k)) and (labels == m).sum() >= min_mask_px]
+    if not ids:
+        return trials
+    state = sim.save_state()
+    try:
         for obj in rng.permutation(ids)[:TARGETS_PER_SCENE]:
-            if len(result.greedy) >= n_targets:
-                break
             target = mask_of(labels, obs.label, int(obj))
             goal = labels == target
             choice = grasp.propose(obs.height_m, labels, target)
             res = sim.grasp(choice.x, choice.y, choice.theta, target=int(obj), obs=obs, execute=False)
             sim.restore_state(state)
             q = choice.q if score is None else score(obs.height_m, labels, target, choice)
-            result.greedy.append((float(q), bool(res.success)))
+            greedy = bool(res.success)
             flat = np.flatnonzero(goal)
             r, c = np.unravel_index(int(flat[rng.integers(len(flat))]), goal.shape)
             x, y, th = space.grasp_index_to_pose(int(rng.integers(space.n_grasp)), int(r), int(c))
             res = sim.grasp(float(x), float(y), float(th), target=int(obj), obs=obs, execute=False)
             sim.restore_state(state)
-            result.random.append(bool(res.success))
-            bar.update(1)
+            trials.append((float(q), greedy, bool(res.success)))
+    finally:
         sim.release_state(state)
+    return trials
+
+
+def gate_result(per_scene, n_targets: int, desc: str = "gate") -> GateResult:
+    """The first ``n_targets`` goals of an iterable of scenes' trials (stops reading once it has them)."""
+    result = GateResult([], [])
+    bar = tqdm(total=n_targets, desc=desc, unit="target", dynamic_ncols=True)
+    for trials in per_scene:
+        for q, greedy, rand in trials[:n_targets - len(result.greedy)]:
+            result.greedy.append((q, greedy))
+            result.random.append(rand)
+            bar.update(1)
+        if len(result.greedy) >= n_targets:
+            break
     bar.close()
+    if len(result.greedy) < n_targets:
+        raise RuntimeError(f"{desc}: only {len(result.greedy)} of {n_targets} goals in {MAX_SCENES_PER_TARGET} "
+                           "scenes per goal (masks under the minimum size?)")
     return result
+
+
+MAX_SCENES_PER_TARGET = 2  # scenes drawn at most per goal asked for (a pile gives up to TARGETS_PER_SCENE)
+
+
+def scene_rng(seed: int, scene: int) -> np.random.Generator:
+    """Scene ``scene``'s own random stream: its pile, goals and random grasps (the same on any worker)."""
+    return np.random.default_rng([seed, scene])
+
+
+def run_gate(sim, grasp, masks, n_targets: int, min_objects: int, max_objects: int, rng: np.random.Generator,
+             desc: str = "gate", score: Callable | None = None, min_mask_px: int = MIN_MASK_PX) -> GateResult:
+    """Greedy and random grasp trials on ``n_targets`` goals of fresh training piles (see the module's doc), in this
+    process; ``epg.evaluation.gate_tasks`` runs the same scenes on the executor's workers.
+
+    ``grasp``: a grasp module (``propose(height, labels, target)``); ``score(height, labels, target, choice)``: the
+    score a greedy trial is recorded with (None: the proposal's ``q``); goals are masks of at least
+    ``min_mask_px`` pixels. ``rng`` draws one seed; scene ``i`` then draws from ``scene_rng(seed, i)``."""
+    seed = int(rng.integers(2**31))
+    per_scene = (scene_trials(sim, grasp, masks, scene_rng(seed, i), min_objects, max_objects, score, min_mask_px)
+                 for i in range(MAX_SCENES_PER_TARGET * n_targets))
+    return gate_result(per_scene, n_targets, desc)

@@ -65,7 +65,7 @@ def _baseline(method: str) -> Stage:
     return Stage(f"train_baseline_{method}", "pipeline.train_baseline",
                  ("--method", method, "--label", ROWS[method].label, "--store", "data/grasps.zarr", "--out",
                   f"data/models/baselines/{method}.pt", "--reports", reports),
-                 ("sim", "push.reach_m", Keys("baselines", but=("mixed_push_steps",))),
+                 ("sim", "push.reach_m", Keys("baselines", but=("mixed_push_steps", "workers"))),
                  data=("data/grasps.zarr",),  # the warm start's trials (baselines.warm_start_steps)
                  outs=(f"data/models/baselines/{method}.pt",),
                  reports=(f"{reports}/settings.json", f"{reports}/curve.png"), metrics=(f"{reports}/metrics.json",),

@@ -172,6 +172,7 @@ baselines:                 # Xu et al. 2021 and Wang et al. 2022 in our simulato
   gate_min_objects: 10     # the gate's piles: the evaluation's densities (10-25), of training objects
   gate_max_objects: 25
   calibration_success: 0.8  # the calibrated threshold: the score whose fitted chance of success is this
+  workers: 0               # the gate's piles run as tasks on the executor; 0 = all cores; results do not depend on it
   seed: 0
   threads: 2
   precision: bf16          # the Q-nets' trunks in bfloat16 (1.6x per 18-orientation forward on 2 cores); fp32

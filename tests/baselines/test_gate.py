@@ -174,11 +174,12 @@ def test_the_gate_tries_the_greedy_grasp_and_a_random_one_on_the_same_goals(sim)
         result = run_gate(sim, module, SimMasks(), 5, 5, 6, np.random.default_rng(0))
     finally:
         del sim.grasp
-    assert len(result.greedy) == len(result.random) == 5 == len(proposed)
-    assert [q for q, _ in result.greedy] == [c.q for c in proposed]
+    # a pile's goals are tried together (up to 3, a pile being one task on the executor): the first 5 are kept
+    assert len(result.greedy) == len(result.random) == 5 <= len(proposed) < 5 + 3
+    assert [q for q, _ in result.greedy] == [c.q for c in proposed[:5]]
     # two trials per goal, neither executed (the scene is restored for the next), both on the same object, the
     # random one on a pixel of its mask
-    assert len(tried) == 10 and all(kw["execute"] is False for _, kw in tried)
+    assert len(tried) == 2 * len(proposed) and all(kw["execute"] is False for _, kw in tried)
     assert all(tried[2 * i][1]["target"] == tried[2 * i + 1][1]["target"] for i in range(5))
     for (x, y, _), kw in tried[1::2]:
         r, c = sim.space.xy_to_pixel(x, y)
@@ -239,3 +240,25 @@ def test_the_metrics_show_how_the_trials_at_the_threshold_did_beside_the_fitted_
     assert m2["threshold_trials"] == n2 and m2["threshold_trials_succeeded"] == int(ok2[q2 >= m2["threshold"]].sum())
     assert m2["threshold_chance_reached"] and m2["threshold_observed_ci"][1] < 0.8
     assert m2["threshold_observed_short"]  # half of the top 30 succeed: [33, 67] is wholly under 80
+
+
+def test_the_gate_on_two_workers_tries_the_same_goals_as_in_one_process(tmp_path):
+    """Piles as tasks (``epg.evaluation.gate_tasks``): each pile draws from its own stream, so two workers give
+    the trials of ``run_gate`` in one process with the same seed (what the baselines' gate and EPG's calibration
+    rely on to run in parallel)."""
+    from epg.baselines.factory import q_grasp_module
+    from epg.evaluation.gate import run_gate as one_process
+    from epg.evaluation.gate_tasks import GateSetup, run_gate_tasks
+
+    torch.manual_seed(0)
+    path = BaselineNets("xu2021", True, SMALL).save(tmp_path / "xu.pt")
+    sim_s = SimSettings(image_size=64, render_rgb=False)
+    seed = int(np.random.default_rng(3).integers(2**31))
+    setup = GateSetup(sim_s, "epg.baselines.factory:q_grasp_module", (str(path),), "sim", 3, 5, seed)
+    parallel = run_gate_tasks(setup, 7, workers=2)
+    torch.set_num_threads(1)  # as each worker acts
+    with PushGraspSim(sim_s) as sim:
+        inline = one_process(sim, q_grasp_module(str(path), sim.space), SimMasks(), 7, 3, 5,
+                             np.random.default_rng(3))
+    assert len(parallel.greedy) == 7 and parallel.greedy == inline.greedy and parallel.random == inline.random
+    assert any(ok for _, ok in inline.greedy) or any(inline.random)  # trials that ran the physics, not all empty

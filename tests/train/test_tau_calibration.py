@@ -8,42 +8,36 @@ from epg.evaluation.gate import GateResult
 from epg.train.push_settings import PushSettings
 
 
-class _Grasp:
-    class criticnet:  # noqa: N801 - stands in for the module's CriticNet
-        @staticmethod
-        def eval():
-            return None
-
-    def score(self, *args):
-        raise AssertionError("the scripted gate does not score")
-
-
 def _calibrate(monkeypatch, greedy, **settings):
     seen = {}
 
-    def fake_gate(sim, grasp, masks, n, lo, hi, rng, desc="", score=None, **kw):
-        seen.update(n=n, lo=lo, hi=hi, score=score)
+    def fake_gate(setup, n, workers, executor, desc=""):
+        seen.update(n=n, setup=setup)
         return GateResult(greedy, [False] * len(greedy))
 
-    monkeypatch.setattr(tp, "run_gate", fake_gate)
-    grasp = _Grasp()
-    m = tp.calibrate_tau(None, grasp, PushSettings(**settings))
-    return m, seen, grasp
+    monkeypatch.setattr(tp, "run_gate_tasks", fake_gate)
+    ps = PushSettings(**settings)
+    setup = tp.calibration_setup(None, ps, "g.pt", "c_finetuned.pt")
+    m = tp.calibrate_tau(setup, ps, None)
+    return m, seen, setup
 
 
 def test_the_threshold_is_the_lowest_critic_score_whose_fitted_chance_reaches_tau(monkeypatch):
     # an under-confident critic: grasps it scores 0.65 already succeed 11 times in 12
     greedy = [(0.3, False)] * 10 + [(0.5, False)] * 6 + [(0.5, True)] * 4 + [(0.65, True)] * 11 + [(0.65, False)] \
         + [(0.9, True)] * 20
-    m, seen, grasp = _calibrate(monkeypatch, greedy, tau=0.8, calibration_targets=52, calibration_min_objects=10,
+    m, seen, setup = _calibrate(monkeypatch, greedy, tau=0.8, calibration_targets=52, calibration_min_objects=10,
                                 calibration_max_objects=25)
     # the lowest score where the chance fitted to all trials (a logistic curve) reaches tau: between 0.5, where
     # 4 of 10 succeed, and 0.65, where 11 of 12 do
     assert 0.5 < m["threshold"] < 0.65 and m["threshold_trials"] == 32
     assert m["threshold_calibrated"] and m["threshold_chance_reached"] and m["tau"] == 0.8
     assert m["threshold_fitted_chance"] == pytest.approx(0.8)
-    assert seen["n"] == 52 and (seen["lo"], seen["hi"]) == (10, 25)
-    assert seen["score"] == grasp.score  # the trials are scored by CriticNet, not by GraspNet's q
+    assert seen["n"] == 52 and seen["setup"] is setup
+    assert (setup.min_objects, setup.max_objects) == (10, 25)
+    # GraspNet proposes, the fine-tuned CriticNet scores: the trials carry CriticNet's score, not GraspNet's q
+    assert setup.score_with_module and setup.loader.endswith(":epg_grasp_module")
+    assert [p.rsplit("/", 1)[-1] for p in setup.checkpoints] == ["g.pt", "c_finetuned.pt"]
     assert m["gate_passed"]  # 35 of 52 greedy against 0 random
 
 
