@@ -59,8 +59,14 @@ def main(argv: list[str] | None = None) -> None:
         trainer = BaselineTrainer(sim, nets, bs, sim_s.push_distance_m, reach, np.random.default_rng(bs.seed),
                                   SimMasks())
         history = trainer.run(lambda row: (history_rows.append(row), on_step(row)))
-        nets.save(out, {})  # the gate's workers load the trained nets from here
-        gate, trials = _gate(sim_s, out, bs, section(params, "executor", ExecutorSettings), args.method)
+        # the gate's workers load the trained nets from a sibling file; the stage's output is written once gated, so
+        # an interrupted run never leaves nets without their threshold
+        gating = out.with_name(f"{out.name}.gating")
+        try:
+            nets.save(gating)
+            gate, trials = _gate(sim_s, gating, bs, section(params, "executor", ExecutorSettings), args.method)
+        finally:
+            gating.unlink(missing_ok=True)
         nets.save(out, {"threshold": gate["threshold"], "gate": gate, "gate_trials": trials})
         reports.mkdir(parents=True, exist_ok=True)
         _write_curve(history, reports / "curve.csv")

@@ -71,10 +71,16 @@ def main(argv: list[str] | None = None) -> None:
             history = train_push(env, learner, critic, ps, sim_s.push_distance_m, act_rng, on_episode,
                                  mlflow_steps(run))
         save_checkpoint(args.out, pushnet, ms)
-        save_checkpoint(args.critic_out, criticnet, c_settings, crop)
-        gate = calibration_setup(sim_s, ps, args.graspnet, args.critic_out)
-        calibration = calibrate_tau(gate, ps, ex)
-        add_to_checkpoint(args.critic_out, threshold=calibration["threshold"], calibration=calibration)
+        # the calibration's workers load the fine-tuned CriticNet from a sibling file; the stage's output is written
+        # once calibrated, so an interrupted run never leaves a CriticNet without its threshold
+        calibrating = Path(f"{args.critic_out}.calibrating")
+        try:
+            save_checkpoint(calibrating, criticnet, c_settings, crop)
+            calibration = calibrate_tau(calibration_setup(sim_s, ps, args.graspnet, str(calibrating)), ps, ex)
+            add_to_checkpoint(calibrating, threshold=calibration["threshold"], calibration=calibration)
+            os.replace(calibrating, args.critic_out)
+        finally:
+            calibrating.unlink(missing_ok=True)
         write_curve(history, reports)
         for i, ep in enumerate(pictures):
             save_png(reports / "episodes" / f"train_{i + 1}.png",

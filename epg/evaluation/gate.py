@@ -10,8 +10,9 @@ The same greedy trials calibrate the rule's grasp threshold: the lowest score wh
 a logistic curve on the trials, is at least the chance asked for, so that "grasp when the score reaches the
 threshold" means "grasp when this grasp is likely enough to succeed", whatever the scale of the score. The score
 is the proposal's ``q`` (the baselines' grasp Q, clipped to [0, 1]) or, with ``score``, another scorer's (EPG:
-CriticNet's score of GraspNet's grasp). Used by the baselines (``epg.baselines.gate``) and by EPG's ``train_push``
-(``push.tau`` as the chance).
+CriticNet's score of GraspNet's grasp). Used by the baselines' training (``baselines.calibration_success`` as the
+chance) and by EPG's ``train_push`` (``push.tau``), both through ``epg.evaluation.gate_tasks``, which runs the piles
+as tasks on the executor; ``run_gate`` runs the same piles in one process.
 """
 
 
@@ -29,6 +30,7 @@ from epg.policy.episodes import mask_of
 MIN_MASK_PX = 10  # goals are masks of at least this many pixels (as in collection)
 MIN_ABOVE = 10  # a calibrated threshold has at least this many greedy trials at or above it
 TARGETS_PER_SCENE = 3
+MAX_SCENES_PER_TARGET = 2  # piles drawn at most per goal asked for (a pile gives up to TARGETS_PER_SCENE)
 
 
 @dataclass
@@ -189,24 +191,25 @@ def scene_trials(sim, grasp, masks, rng: np.random.Generator, min_objects: int, 
 
 
 def gate_result(per_scene, n_targets: int, desc: str = "gate") -> GateResult:
-    """The first ``n_targets`` goals of an iterable of scenes' trials (stops reading once it has them)."""
-    result = GateResult([], [])
+    """The first ``n_targets`` goals of an iterable of piles' trials (stops reading once it has them); an error
+    where the piles run out first."""
+    result, piles = GateResult([], []), 0
     bar = tqdm(total=n_targets, desc=desc, unit="target", dynamic_ncols=True)
-    for trials in per_scene:
-        for q, greedy, rand in trials[:n_targets - len(result.greedy)]:
-            result.greedy.append((q, greedy))
-            result.random.append(rand)
-            bar.update(1)
-        if len(result.greedy) >= n_targets:
-            break
-    bar.close()
+    try:
+        for trials in per_scene:
+            piles += 1
+            for q, greedy, rand in trials[:n_targets - len(result.greedy)]:
+                result.greedy.append((q, greedy))
+                result.random.append(rand)
+                bar.update(1)
+            if len(result.greedy) >= n_targets:
+                break
+    finally:
+        bar.close()
     if len(result.greedy) < n_targets:
-        raise RuntimeError(f"{desc}: only {len(result.greedy)} of {n_targets} goals in {MAX_SCENES_PER_TARGET} "
-                           "scenes per goal (masks under the minimum size?)")
+        raise RuntimeError(f"{desc}: only {len(result.greedy)} of {n_targets} goals in {piles} piles (masks under "
+                           "the minimum size?)")
     return result
-
-
-MAX_SCENES_PER_TARGET = 2  # scenes drawn at most per goal asked for (a pile gives up to TARGETS_PER_SCENE)
 
 
 def scene_rng(seed: int, scene: int) -> np.random.Generator:

@@ -53,9 +53,9 @@ class PushSettings:  # step 2 (train_push) and the decision rule (evaluation)
     """Held-out targets (test objects, first imagined grasp fails) of the push-gain check at the end."""
     eval_objects: tuple[int, ...] = (10, 15)
     """Object counts of the check's scenes (used in turn)."""
-    workers: int = 0  # the check's scenes run as tasks on the executor; 0 = all cores; results do not depend on it
-    """Workers of the push-gain check (its scenes are tasks on the executor); 0 = all cores. The bandit itself is
-    one sequential loop. The results do not depend on it."""
+    workers: int = 0  # the check's scenes and the calibration's piles run as tasks; 0 = all cores; same results
+    """Workers of the push-gain check and of the threshold calibration (their scenes and piles are tasks on the
+    executor); 0 = all cores. The bandit itself is one sequential loop. The results do not depend on it."""
     accelerator: str = "auto"
     twin_rotations: int = 1  # the non-equivariant twin's rotated copies per push (6: 60 degrees apart, 3x the time)
     """Rotated copies of each sample in a non-equivariant twin's update (6: the C6 orbit, 60 degrees apart; 1: one

@@ -135,7 +135,7 @@ push:                      # step 2 (train_push) and the decision rule (evaluati
   reach_m: 0.12
   eval_targets: 40         # held-out targets of the push-gain check (PushNet vs random vs no push)
   eval_objects: [10, 15]
-  workers: 0               # the check's scenes run as tasks on the executor; 0 = all cores; results do not depend on it
+  workers: 0               # the check's scenes and the calibration's piles run as tasks; 0 = all cores; same results
   accelerator: auto
   twin_rotations: 1        # the non-equivariant twin's rotated copies per push (6: 60 degrees apart, 3x the time)
   seed: 0

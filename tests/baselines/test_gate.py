@@ -256,9 +256,13 @@ def test_the_gate_on_two_workers_tries_the_same_goals_as_in_one_process(tmp_path
     seed = int(np.random.default_rng(3).integers(2**31))
     setup = GateSetup(sim_s, "epg.baselines.factory:q_grasp_module", (str(path),), "sim", 3, 5, seed)
     parallel = run_gate_tasks(setup, 7, workers=2)
+    threads = torch.get_num_threads()
     torch.set_num_threads(1)  # as each worker acts
-    with PushGraspSim(sim_s) as sim:
-        inline = one_process(sim, q_grasp_module(str(path), sim.space), SimMasks(), 7, 3, 5,
-                             np.random.default_rng(3))
+    try:
+        with PushGraspSim(sim_s) as sim:
+            inline = one_process(sim, q_grasp_module(str(path), sim.space), SimMasks(), 7, 3, 5,
+                                 np.random.default_rng(3))
+    finally:
+        torch.set_num_threads(threads)
     assert len(parallel.greedy) == 7 and parallel.greedy == inline.greedy and parallel.random == inline.random
     assert any(ok for _, ok in inline.greedy) or any(inline.random)  # trials that ran the physics, not all empty
