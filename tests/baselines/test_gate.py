@@ -186,34 +186,6 @@ def test_the_gate_tries_the_greedy_grasp_and_a_random_one_on_the_same_goals(sim)
         assert kw["obs"].label[int(r), int(c)] == kw["target"]
 
 
-def test_the_gate_records_the_scorer_given_instead_of_the_proposals_q():
-    """EPG's calibration scores the greedy grasp with CriticNet (``score``), not with GraspNet's ``q``."""
-    import numpy as np
-
-    from epg.evaluation.gate import run_gate
-    from epg.sim.config import SimSettings
-    from epg.sim.env import PushGraspSim
-    from epg.sim.masks import SimMasks
-
-    class Centre:  # the target's mask centre, q 0.5
-        def __init__(self, space):
-            self.space = space
-
-        def propose(self, height, labels, target):
-            from epg.policy.grasping import GraspChoice
-
-            r, c = np.nonzero(labels == target)
-            x, y = self.space.pixel_to_xy(r.mean(), c.mean())
-            return GraspChoice(float(x), float(y), 0.0, (0, int(r.mean()), int(c.mean())), 0.5)
-
-    with PushGraspSim(SimSettings(image_size=64, render_rgb=False)) as sim:
-        grasp = Centre(sim.space)
-        scored = run_gate(sim, grasp, SimMasks(), 3, 3, 4, np.random.default_rng(0), score=lambda *a: 0.125)
-        plain = run_gate(sim, grasp, SimMasks(), 3, 3, 4, np.random.default_rng(0))
-    assert [q for q, _ in scored.greedy] == [0.125] * 3 and [q for q, _ in plain.greedy] == [0.5] * 3
-    assert [s for _, s in scored.greedy] == [s for _, s in plain.greedy]  # the same trials
-
-
 def test_the_metrics_show_how_the_trials_at_the_threshold_did_beside_the_fitted_chance():
     """A fitted curve can say 0.8 where the trials at or above its threshold show less (Xu on 2026-12-25: fitted
     0.80, 12 of 18 succeeded): the metrics carry those trials' rate and interval, and say when the interval lies

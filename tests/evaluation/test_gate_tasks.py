@@ -1,13 +1,16 @@
-"""The gate's piles as tasks (epg.evaluation.gate_tasks): a worker records the grasp module's score where the setup
-asks for it (EPG's calibration: CriticNet's score of GraspNet's grasp), the proposal's q otherwise, on any number of
-workers."""
+"""The scorer a gate records (epg.evaluation.gate, and its piles as tasks, epg.evaluation.gate_tasks): the grasp
+module's score where asked for (EPG's calibration: CriticNet's score of GraspNet's grasp), the proposal's q
+otherwise, in one process and on any number of workers."""
 
 import numpy as np
 import torch
 
+from epg.evaluation.gate import run_gate
 from epg.evaluation.gate_tasks import GateSetup, run_gate_tasks
 from epg.policy.grasping import GraspChoice
 from epg.sim.config import SimSettings
+from epg.sim.env import PushGraspSim
+from epg.sim.masks import SimMasks
 
 
 class Centre:
@@ -27,6 +30,16 @@ class Centre:
 
 def centre_module(space):
     return Centre(space)
+
+
+def test_the_gate_records_the_scorer_given_instead_of_the_proposals_q():
+    """EPG's calibration scores the greedy grasp with CriticNet (``score``), not with GraspNet's ``q``."""
+    with PushGraspSim(SimSettings(image_size=64, render_rgb=False)) as sim:
+        grasp = Centre(sim.space)
+        scored = run_gate(sim, grasp, SimMasks(), 3, 3, 4, np.random.default_rng(0), score=lambda *a: 0.125)
+        plain = run_gate(sim, grasp, SimMasks(), 3, 3, 4, np.random.default_rng(0))
+    assert [q for q, _ in scored.greedy] == [0.125] * 3 and [q for q, _ in plain.greedy] == [0.5] * 3
+    assert [s for _, s in scored.greedy] == [s for _, s in plain.greedy]  # the same trials
 
 
 def test_the_trials_carry_the_modules_score_where_asked_on_one_worker_and_on_two():
