@@ -17,6 +17,7 @@ from torch import nn
 
 from epg.models.configuration import ModelSettings
 from epg.models.factory import build_model
+from epg.models.unet import weights_loaded_after
 
 ESCNN_EVAL_BUFFERS = ("filter", "expanded_bias")
 CHECKPOINT_FORMAT = "epg.models/1"
@@ -77,7 +78,8 @@ def load_checkpoint(path: str | Path, train: bool = False, map_location: str | t
     if payload.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{path} is not an {CHECKPOINT_FORMAT} checkpoint")
     settings = ModelSettings.from_dict(payload["settings"])
-    model = build_model(payload["kind"], settings)
+    with weights_loaded_after():  # no initial weights drawn: the strict load below overwrites every one
+        model = build_model(payload["kind"], settings)
     if type(model).__name__ != payload["class"]:
         raise ValueError(f"{path} holds a {payload['class']}, its settings build a {type(model).__name__}")
     try:

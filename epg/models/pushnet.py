@@ -12,7 +12,6 @@ Output representation: ``n_push / N`` copies of the regular representation of C_
 from __future__ import annotations
 
 import torch
-from escnn import nn as enn
 from torch import nn
 
 from epg.models.configuration import HEIGHT_SCALE_PER_M, ModelSettings
@@ -25,7 +24,7 @@ from epg.models.graph_attention import (
     target_index,
 )
 from epg.models.graspnet import orientation_permutation
-from epg.models.unet import EquivariantUNet, regular_type, rotation_gspace, trivial_type
+from epg.models.unet import EquivariantUNet, r2conv, regular_type, rotation_gspace, trivial_type
 
 PUSH_UNET1_INPUTS = ("height", "target_mask")
 """Channel order of U-Net1's input, built inside ``forward``."""
@@ -91,8 +90,8 @@ class PushNet(_PushWiring):
         self.unet1 = EquivariantUNet(trivial_type(gs, len(PUSH_UNET1_INPUTS)), settings.push_unet1_widths,
                                      None, k, n)
         node_t, graph_t = regular_type(gs, w1), regular_type(gs, g)
-        self.attention = GraphAttention(enn.R2Conv(node_t, graph_t, 1), enn.R2Conv(node_t, graph_t, 1),
-                                        enn.R2Conv(node_t, graph_t, 1), graph_t.size)
+        self.attention = GraphAttention(r2conv(node_t, graph_t, 1), r2conv(node_t, graph_t, 1),
+                                        r2conv(node_t, graph_t, 1), graph_t.size)
         copies = settings.n_push_orientations // settings.group_order
         self.unet2 = EquivariantUNet(regular_type(gs, w1 + g), settings.push_unet2_widths,
                                      regular_type(gs, copies), k, n)

@@ -16,6 +16,7 @@ with average pooling + bilinear upsampling (the same as the conv alone).
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 from collections.abc import Sequence
@@ -47,10 +48,33 @@ def apply_module(module: nn.Module, x: torch.Tensor) -> torch.Tensor:
     return module(x)
 
 
+_INITIALIZE = [True]  # whether r2conv draws initial weights (False only inside ``weights_loaded_after``)
+
+
+@contextlib.contextmanager
+def weights_loaded_after():
+    """Build escnn convolutions without drawing their initial weights, for a net whose weights are loaded right after
+    (``epg.models.checkpoint.load_checkpoint``, which loads strictly: every weight is overwritten). escnn's
+    generalized He initialisation is about 0.1 s per convolution, 90 % of the time to build EPG's three nets
+    (3.3 of 3.7 s, measured), paid by every process that loads them: each evaluation worker, the bandit, its
+    calibration's and check's workers. It draws from torch's generator, as the plain layers' initialisation still
+    does: whoever builds a fresh net after loading one seeds first (``epg.train.bandit.new_bandit``)."""
+    _INITIALIZE[0] = False
+    try:
+        yield
+    finally:
+        _INITIALIZE[0] = True
+
+
+def r2conv(in_type: enn.FieldType, out_type: enn.FieldType, kernel_size: int, **kwargs) -> enn.R2Conv:
+    """``enn.R2Conv``, its weights drawn unless built inside ``weights_loaded_after``."""
+    return enn.R2Conv(in_type, out_type, kernel_size, initialize=_INITIALIZE[0], **kwargs)
+
+
 def equivariant_conv(in_type: enn.FieldType, out_type: enn.FieldType, kernel_size: int, relu: bool = True
                      ) -> enn.EquivariantModule:
     """'Same'-padded R2Conv, optionally followed by a pointwise ReLU (valid for regular/quotient fields)."""
-    conv = enn.R2Conv(in_type, out_type, kernel_size, padding=kernel_size // 2)
+    conv = r2conv(in_type, out_type, kernel_size, padding=kernel_size // 2)
     return enn.SequentialModule(conv, enn.ReLU(out_type, inplace=True)) if relu else conv
 
 

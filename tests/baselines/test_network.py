@@ -96,3 +96,19 @@ def test_checkpoint_round_trip_and_a_clear_error_for_other_files(nets, tmp_path)
 def test_settings_are_checked():
     with pytest.raises(ValueError, match="layers_per_block"):
         GoalQNet(QNetSettings(layers_per_block=()))
+
+
+def test_q_maps_with_kept_rotation_grids_are_the_uncached_forward_exactly(nets):
+    # q_maps keeps the two rotation grids of an orientation set (an evaluation asks for the same 18 angles at
+    # every decision); the maps must be the very tensors of the plain forward, on a second call and after a
+    # change of angles or image size
+    net, space = nets.grasp, ActionSpace(image_size=32)
+    height, goal = (torch.from_numpy(a.astype(np.float32)) for a in _scene(np.random.default_rng(2)))
+    grasp_angles = torch.arange(space.n_grasp, dtype=torch.float32) * space.grasp_step_rad
+    push_angles = torch.arange(space.n_push, dtype=torch.float32) * space.push_step_rad
+    with torch.no_grad():
+        for angles, h, g in ((grasp_angles, height, goal), (grasp_angles, height.flip(0), goal.flip(0)),
+                             (push_angles, height, goal), (grasp_angles, height[:24, :24], goal[:24, :24])):
+            x = GoalQNet.inputs(h[None], g[None]).expand(len(angles), -1, -1, -1)
+            assert torch.equal(net.q_maps(h, g, angles), net(x, angles))
+    assert not any(isinstance(v, torch.Tensor) and k.endswith("grid_cache") for k, v in net.state_dict().items())

@@ -128,3 +128,27 @@ def test_a_checkpoint_of_an_older_net_names_its_file(tmp_path, small_settings):
     torch.save(payload, path)
     with pytest.raises(ValueError, match="old_twin.pt: its weights do not fit today's PushNetCNN"):
         load_checkpoint(path)
+
+
+@pytest.mark.parametrize("kind", ["graspnet", "criticnet", "pushnet"])
+def test_loading_draws_no_initial_weights_and_gives_the_nets_built_with_them(tmp_path, small_settings, kind):
+    # load_checkpoint builds the escnn convolutions without their (costly, random) initialisation: the net must be
+    # the one a fully initialised build gives once the same weights are loaded, buffers included
+    torch.manual_seed(1)
+    settings = small_settings(image_size=32)
+    path = save_checkpoint(tmp_path / f"{kind}.pt", build_model(kind, settings),
+                           crop_px=32 if kind == "criticnet" else None)
+    initialised = build_model(kind, settings)
+    load_weights(initialised, torch.load(path)["state_dict"])
+    loaded, _ = load_checkpoint(path, train=True)
+    assert list(loaded.state_dict()) == list(initialised.state_dict())
+    assert all(torch.equal(a, b) for a, b in zip(loaded.state_dict().values(), initialised.state_dict().values(),
+                                                 strict=True))
+    assert torch.equal(outputs(loaded.eval(), inputs(kind)), outputs(initialised.eval(), inputs(kind)))
+    # and a net built outside a load still draws its weights (from the seed: the same draw twice)
+    torch.manual_seed(2)
+    first = build_model(kind, settings).state_dict()
+    torch.manual_seed(2)
+    again = build_model(kind, settings).state_dict()
+    assert all(torch.equal(first[k], again[k]) for k in first)
+    assert not all(torch.equal(first[k], initialised.state_dict()[k]) for k in first)
