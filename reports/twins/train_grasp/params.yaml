@@ -30,6 +30,7 @@ baselines:
   warm_start_lr: 0.001
   warm_start_steps: 1500
   weight_decay: 2.0e-05
+  workers: 0
 collect:
   center_jitter_m: 0.004
   commit_every: 4
