@@ -2173,6 +2173,7 @@ stages:
       - epg/methods/spec.py
       - epg/report/evaluation.py
       - epg/report/generalisation.py
+      - epg/report/push_budget.py
       - epg/report/training_notes.py
       - epg/tracking.py
       - pipeline/common.py

@@ -10,7 +10,6 @@ from epg.evaluation.results import push_gain
 from epg.methods import all_rows, all_stages, main_row, metrics_folder, resolve, results_dir, stage_named
 from epg.methods.epg import study_stages
 from epg.report.evaluation import (
-    first_push_table,
     push_gain_chart,
     push_gain_table,
     pushnet_check_table,
@@ -22,13 +21,16 @@ from epg.report.evaluation import (
     table_two_counts,
 )
 from epg.report.generalisation import (
+    FAILURE_REASONS,
     GENERALISATION,
     HELD_OUT_SETS,
+    heldout_failure_table,
     heldout_gain_table,
     heldout_table,
     layouts_kept_line,
     layouts_table,
 )
+from epg.report.push_budget import push_budget_chart, push_budget_table
 from epg.report.training_notes import budget, tau_note
 from pipeline.common import stage_parser
 from pipeline.outputs import read_json
@@ -120,6 +122,9 @@ def main(argv: list[str] | None = None) -> None:
             for n, v in sorted(g.items(), key=lambda kv: int(kv[0]))))
     elif (figures / "push_gain.png").exists():
         (figures / "push_gain.png").unlink()
+    budgets = _push_budgets(registry, reports)
+    if not push_budget_chart(budgets, figures / "push_budget.png") and (figures / "push_budget.png").exists():
+        (figures / "push_budget.png").unlink()
     profile = ev["goal"]["settings"]["profile"]
     walls = {"collect": stage_metrics["collect"].get("wall_s")}
     walls.update({f"{s} (training)": stage_metrics[s].get("train_wall_s") for s in _main_stages()[1:]})
@@ -210,11 +215,17 @@ def main(argv: list[str] | None = None) -> None:
         pushnet_check_table(_push_checks(registry, every_metrics)),
         "",
         "The bandit learns the reward of *one* push, and up to `push.max` random pushes can free most of these "
-        "targets, so the counts above can saturate. The same episodes, counting only the targets freed by each "
-        "pusher's first push (paired on the same targets), and every push each used:",
+        "targets, so the counts above can saturate. The same episodes by push budget k: the targets each pusher "
+        "freed within its first k pushes (what the check of these nets with `push.max = k` would give on the same "
+        "targets: an episode stops at its first success and the random pushes are drawn per target), paired on "
+        "the same targets, and the pushes used. This analysis was added after the check saturated, so it is post "
+        "hoc: the sign tests of one PushNet's budgets are one family and its verdicts read the Holm-adjusted p "
+        "(the last budget is the check's own test, adjusted here as one of the family; the table above keeps the "
+        "check's pre-set verdict). PushNets are not tested against each other.",
         "",
-        first_push_table(_push_gains(registry, reports)),
+        push_budget_table(budgets),
         "",
+        *(["![push budget](figures/push_budget.png)", ""] if (figures / "push_budget.png").exists() else []),
         "## Table II: clutter clearing (GSR and DR, %, without / with pushes)",
         "",
         table_two(_merged(ev, rows, "clearing"), list(es_clear["object_counts"]), registry, failed),
@@ -289,7 +300,14 @@ def _generalisation(reports: Path, gen: dict, ev: dict, main, counts: list[int])
                "bandit's scenes. Pictures of one pile of each: `reports/objects/pictures/`.", "",
                heldout_table(sets, main.name, counts), "",
                "Push gain on each set, pooled over the object counts (the same targets with and without pushes):",
-               "", heldout_gain_table(sets, counts), ""]
+               "", heldout_gain_table(sets, counts), "",
+               "Where the targets fail, pooled over the object counts: the grasps the rule took because the score "
+               "reached its threshold, without a push and after pushes, how often they lifted the target (and the "
+               "difference from the test split's rate, Newcombe's interval), the grasps the push limit forced, and "
+               "the failures by reason (" + "; ".join(f"*{r}*: {d}" for r, d in FAILURE_REASONS.items()) + "). "
+               "A score that keeps its meaning on new objects keeps the success rate of the grasps taken at its "
+               "threshold:", "",
+               heldout_failure_table(sets, main.name, counts), ""]
     else:
         md += ["(held-out object sets not evaluated in this run: `dvc repro evaluate_goal_household "
                "evaluate_goal_everyday`)", ""]
@@ -337,12 +355,21 @@ def _push_checks(registry: dict, metrics: dict) -> dict:
     return {label: metrics.get(metrics_folder(stage), {}) for label, stage in _push_check_stages(registry).items()}
 
 
-def _push_gains(registry: dict, reports: Path) -> dict:
-    """{label: push_gain.json} of every row's PushNet check ({} where its stage has not run: "not run")."""
+def _push_budgets(registry: dict, reports: Path) -> dict:
+    """{label: (push_gain.json, the check's push.max)} of every row's PushNet check; the limit comes from the
+    settings.json its stage wrote beside push_gain.json (({}, 0) where the stage has not run: "not run")."""
     out = {}
     for label, stage in _push_check_stages(registry).items():
         path = reports / Path(next(f for f in stage.reports if f.endswith("/push_gain.json"))).relative_to("reports")
-        out[label] = read_json(path, f"run `dvc repro {stage.name}`") if path.exists() else {}
+        if not path.exists():
+            out[label] = ({}, 0)
+            continue
+        settings = path.parent / "settings.json"
+        if not settings.exists():
+            raise FileNotFoundError(f"{settings}: the settings of the stage that wrote {path} (its push.max) are "
+                                    f"missing; run `dvc repro {stage.name}`")
+        out[label] = (read_json(path, f"run `dvc repro {stage.name}`"),
+                      int(read_json(settings, f"run `dvc repro {stage.name}`")["push"]["max"]))
     return out
 
 

@@ -10,7 +10,10 @@ plain twin, at ``--image-size`` (default 128) with ``--threads`` torch threads (
 and the time of one full decision of the policy on one observation: exported GraspNet and PushNet forward, the
 best grasp on the target mask, ``draw_grasp`` and CriticNet on it (the paper's Fig. 2 loop without simulation).
 Times are medians over ``--repeats`` runs; the machine's load average is printed with them. ``--baselines``
-times the baselines' Q-net instead (all 18 orientations of one observation, contiguous against channels-last).
+times the baselines' Q-net instead (all 18 orientations of one observation, contiguous against channels-last, and
+``q_maps`` with its kept rotation grids against the plain forward that recomputes them). ``--loads`` times building
+EPG's three nets for a checkpoint load, with escnn's initial weights drawn (as before ``load_checkpoint`` skipped
+them) and without (as it does now).
 """
 
 from __future__ import annotations
@@ -51,6 +54,19 @@ def median_time(fn: Callable[[], object], repeats: int) -> float:
         fn()
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
+
+
+def interleaved_medians(a: Callable[[], object], b: Callable[[], object], repeats: int) -> tuple[float, float]:
+    """Median seconds of ``a`` and of ``b``, timed alternately (a, b, a, b, ...) so that a change of the machine's
+    load during the benchmark reaches both alike."""
+    a(), b()
+    ta, tb = [], []
+    for _ in range(repeats):
+        for fn, times in ((a, ta), (b, tb)):
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+    return statistics.median(ta), statistics.median(tb)
 
 
 def net_inputs(kind: str, batch: int, size: int) -> tuple:
@@ -146,8 +162,30 @@ def bench_baseline_qnet(image_size: int, n_orientations: int, repeats: int) -> d
         out["contiguous_s"] = median_time(lambda: net.q_maps(h, g, angles), repeats)
         net.to(memory_format=torch.channels_last)
         out["max_abs_diff"] = float((net.q_maps(h, g, angles) - ref).abs().max())
-        out["channels_last_s"] = median_time(lambda: net.q_maps(h, g, angles), repeats)
+        x = net.inputs(h[None], g[None]).expand(len(angles), -1, -1, -1)
+        # q_maps keeps its rotation grids; the plain forward recomputes them (as q_maps did before)
+        out["channels_last_s"], out["grids_recomputed_s"] = interleaved_medians(
+            lambda: net.q_maps(h, g, angles), lambda: net(x, angles), repeats)
+        out["grids_equal"] = bool(torch.equal(net(x, angles), net.q_maps(h, g, angles)))
     return out
+
+
+def bench_loads(settings: ModelSettings, repeats: int) -> dict[str, float]:
+    """Median seconds to build EPG's three nets (GraspNet, CriticNet, PushNet) for a checkpoint load: with escnn's
+    initial weights drawn, and inside ``weights_loaded_after`` as ``load_checkpoint`` builds them."""
+    from epg.models.unet import weights_loaded_after
+
+    def build_all():
+        for kind in ("graspnet", "criticnet", "pushnet"):
+            build_model(kind, settings)
+
+    def build_uninitialised():
+        with weights_loaded_after():
+            build_all()
+
+    build_all()  # escnn's bases are built and cached on first use: time what every later build pays
+    return {"initialised_s": median_time(build_all, repeats), "uninitialised_s": median_time(build_uninitialised,
+                                                                                              repeats)}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -158,7 +196,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--baselines", action="store_true",
                         help="only the baselines' Q-net: 18 orientations of one observation, contiguous against "
-                             "channels-last weights")
+                             "channels-last weights, kept rotation grids against recomputed ones")
+    parser.add_argument("--loads", action="store_true",
+                        help="only the time to build EPG's three nets for a checkpoint load, with and without "
+                             "escnn's initial weights")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
@@ -168,7 +209,16 @@ def main(argv: list[str] | None = None) -> None:
         print(f"baseline Q-net, 18 orientations at {args.image_size} px, torch threads {args.threads}, median of "
               f"{args.repeats} (1-min load average at start {load_start:.2f}): contiguous {b['contiguous_s']:.3f} s, "
               f"channels-last {b['channels_last_s']:.3f} s ({b['contiguous_s'] / b['channels_last_s']:.2f}x); "
-              f"largest difference {b['max_abs_diff']:.1e}")
+              f"largest difference {b['max_abs_diff']:.1e}; channels-last with the rotation grids recomputed "
+              f"{b['grids_recomputed_s']:.3f} s ({b['grids_recomputed_s'] / b['channels_last_s']:.2f}x the kept "
+              f"grids', maps {'equal' if b['grids_equal'] else 'DIFFERENT'})")
+        return
+    if args.loads:
+        load_start = os.getloadavg()[0]
+        b = bench_loads(ModelSettings(image_size=args.image_size).validate(), args.repeats)
+        print(f"building GraspNet + CriticNet + PushNet (C6, {args.image_size} px) for a load, median of "
+              f"{args.repeats} (1-min load average at start {load_start:.2f}): with escnn's initial weights "
+              f"{b['initialised_s']:.2f} s, without (load_checkpoint) {b['uninitialised_s']:.2f} s")
         return
     settings = ModelSettings(image_size=args.image_size).validate()
     load_start = os.getloadavg()[0]

@@ -213,44 +213,11 @@ def _freed(k: int, n: int) -> str:
     return f"{k} ({100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}])"
 
 
-def _verdict(a: int, b: int, p: float, alpha: float = 0.05) -> str:
+ALPHA = 0.05  # the report's significance level: "ahead" / "behind" only where a test's p is under it
+
+
+def _verdict(a: int, b: int, p: float, alpha: float = ALPHA) -> str:
     """PushNet against random pushes: ahead or behind only where the sign test says more than chance."""
     if p >= alpha or a == b:
         return "level"
     return "ahead" if a > b else "behind"
-
-
-def first_push_counts(gain: dict) -> dict:
-    """From a push-gain check's episodes (``push_gain.json``): the targets PushNet's and random pushes freed with
-    their *first* push, the targets only one of them freed so, the sign test on those, and each pusher's pushes in
-    all. The bandit learns the reward of one push; with ``push.max`` pushes random ones free most targets, so
-    the first push is where a PushNet that learned where to push shows most."""
-    from epg.evaluation.stats import paired_counts
-
-    def first(record: dict) -> dict:
-        return {"success": bool(record["success"]) and len(record["pushes"]) == 1}
-
-    once = [{arm: first(e[arm]) for arm in ("pushnet", "random")} for e in gain["episodes"]]
-    out = {arm: sum(e[arm]["success"] for e in once) for arm in ("pushnet", "random")}
-    out.update(paired_counts(once, "pushnet", "random"))
-    out.update({f"pushes_{arm}": sum(len(e[arm]["pushes"]) for e in gain["episodes"]) for arm in ("pushnet", "random")})
-    out["targets"] = len(gain["episodes"])
-    return out
-
-
-def first_push_table(gains: dict[str, dict]) -> str:
-    """The push-gain check's first pushes (``first_push_counts``) of each PushNet (``{label: push_gain.json}``):
-    targets freed with Wilson 95 % intervals, the paired counts and sign test, the pushes used in all."""
-    lines = ["| PushNet | targets | freed by PushNet's first push | freed by a random first push | only by PushNet | "
-             "only by random | sign test p | pushes in all (PushNet / random) | PushNet vs random |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    for label, g in gains.items():
-        if not g.get("targets") or not g.get("episodes") or not {"pushnet", "random"} <= set(g["episodes"][0]):
-            lines.append(f"| {label} | - | - | - | - | - | - | - | not run |")
-            continue
-        c = first_push_counts(g)
-        n = c["targets"]
-        lines.append(f"| {label} | {n} | {_freed(c['pushnet'], n)} | {_freed(c['random'], n)} | {c['pushnet_only']} | "
-                     f"{c['random_only']} | {c['sign_test_p']:.3g} | {c['pushes_pushnet']} / {c['pushes_random']} | "
-                     f"{_verdict(c['pushnet'], c['random'], c['sign_test_p'])} |")
-    return "\n".join(lines)

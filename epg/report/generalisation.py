@@ -62,6 +62,59 @@ def heldout_gain_table(sets: dict[str, dict], counts: list[int]) -> str:
     return "\n".join(lines)
 
 
+def _episodes(doc: dict, config: str, counts: list[int]) -> list[dict]:
+    return [e for u in doc.get("units", []) if u["config"] == config and int(u["key"]) in counts
+            for e in u["episodes"]]
+
+
+FAILURE_REASONS = {"slipped": "the fingers closed on something, but no object rose half the lift while held by "
+                              "both (dropped, or never lifted)",
+                   "outside": "the grasp's footprint left the height map (failed before the gripper moved)",
+                   "collision": "the fingers or palm would hit something on the way down",
+                   "missed": "the fingers closed on nothing", "wrong_object": "another object was lifted",
+                   "lost": "the target was pushed out of view or hidden", "empty": "nothing under the gripper"}
+"""The simulator's reasons a grasp fails (``epg.sim.actions``) and the evaluation's ``lost``."""
+
+
+def heldout_failure_table(sets: dict[str, dict], config: str, counts: list[int]) -> str:
+    """Why targets fail on each object set ({set: goal results.json}), pooled over ``counts``: the grasps the
+    rule took because the score reached its threshold, without a push and after pushes, how often each lifted the
+    target (Wilson 95 %) and the difference from the test split's rate (Newcombe's interval; different scenes,
+    so unpaired), the grasps forced by the push limit, and the failures by reason (``FAILURE_REASONS``)."""
+    eps = {name: _episodes(doc, config, counts) for name, doc in sets.items()}
+
+    def failed(es: list[dict], reason: str) -> int:
+        return sum(1 for e in es if not e["success"] and (e.get("reason") or "other") == reason)
+
+    reasons = sorted({e.get("reason") or "other" for es in eps.values() for e in es if not e["success"]},
+                     key=lambda r: (-sum(failed(es, r) for es in eps.values()), r))
+    groups = {"without a push": lambda e: e.get("decision") == "score >= tau" and not e["pushes"],
+              "after pushes": lambda e: e.get("decision") == "score >= tau" and e["pushes"] > 0}
+    lines = ["| objects | targets | " + " | ".join(f"grasped at the threshold {g}: lifted" for g in groups)
+             + " | grasped at the push limit: lifted | " + " | ".join(f"failed: {r}" for r in reasons) + " |",
+             "|---|---|" + "---|" * (len(groups) + 1 + len(reasons))]
+    base = {g: [e for e in eps.get("test", []) if keep(e)] for g, keep in groups.items()}
+    for name, es in eps.items():
+        if not es:
+            continue
+        cells = []
+        for g, keep in groups.items():
+            taken = [e for e in es if keep(e)]
+            k, n = sum(e["success"] for e in taken), len(taken)
+            cell = f"{k}/{n} ({_pct(_rate(k, n))})"
+            kb, nb = sum(e["success"] for e in base[g]), len(base[g])
+            if name != "test" and n and nb:
+                lo, hi = newcombe(k, n, kb, nb)
+                cell += f", {100 * (k / n - kb / nb):+.1f} [{100 * lo:+.0f}, {100 * hi:+.0f}]"
+            cells.append(cell)
+        limit = [e for e in es if e.get("decision") == "push limit"]
+        kl = sum(e["success"] for e in limit)
+        cells.append(f"{kl}/{len(limit)} ({_pct(_rate(kl, len(limit)))})")
+        lines.append(f"| {SET_LABELS.get(name, name)} | {len(es)} | " + " | ".join(cells) + " | "
+                     + " | ".join(str(failed(es, r)) for r in reasons) + " |")
+    return "\n".join(lines)
+
+
 def layouts_table(constrained: dict, layouts: dict, configs: tuple[str, ...]) -> str:
     """Successes of each configuration on the eight cases (all pooled) and on each generated kind, with Wilson
     intervals, and the generated layouts pooled."""

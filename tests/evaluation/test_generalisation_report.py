@@ -5,7 +5,13 @@ import json
 import pytest
 
 from epg.evaluation.results import push_gain, summarize
-from epg.report.generalisation import heldout_gain_table, heldout_table, layouts_kept_line, layouts_table
+from epg.report.generalisation import (
+    heldout_failure_table,
+    heldout_gain_table,
+    heldout_table,
+    layouts_kept_line,
+    layouts_table,
+)
 from pipeline.evaluate import read_layouts
 
 
@@ -30,6 +36,32 @@ def test_held_out_sets_sit_beside_the_test_split_with_the_difference():
     gains = heldout_gain_table(sets, [10]).splitlines()
     assert gains[2] == "| test split (Table I) | 25.0 [5, 70] | 75.0 [30, 95] | 2 | 0 |"
     assert gains[3] == "| household meshes (held-out family) | 25.0 [5, 70] | 25.0 [5, 70] | 0 | 0 |"
+
+
+def test_the_failure_table_splits_each_sets_targets_by_decision_pushes_and_failure_reason():
+    def ep(success, decision, pushes=0, reason=None):
+        return {"success": success, "decision": decision, "pushes": pushes,
+                "reason": "lifted" if success else reason, "lost": reason == "lost"}
+
+    test = ([ep(True, "score >= tau")] * 9 + [ep(False, "score >= tau", 0, "outside")]
+            + [ep(True, "score >= tau", 2)] * 4 + [ep(False, "push limit", 5, "slipped")])
+    house = ([ep(True, "score >= tau")] * 6 + [ep(False, "score >= tau", 0, "slipped")] * 2
+             + [ep(True, "score >= tau", 1), ep(False, "score >= tau", 3, "slipped"), ep(True, "push limit", 5),
+                ep(False, None, 2, "lost")])
+    other_count = [ep(False, "score >= tau", 0, "missed")] * 3  # at 30 objects: not among the table's counts
+    sets = {name: {"units": [{"config": "epg", "key": 10, "episodes": es},
+                             {"config": "epg", "key": 30, "episodes": other_count},
+                             {"config": "epg_no_push", "key": 10, "episodes": es[:1]}]}
+            for name, es in (("test", test), ("household", house))}
+    lines = heldout_failure_table(sets, "epg", [10]).splitlines()
+    # reasons by how often they failed a target over all sets: slipped 4, then lost and outside 1 each (by name)
+    assert lines[0].endswith("| failed: slipped | failed: lost | failed: outside |")
+    assert lines[2] == ("| test split (Table I) | 15 | 9/10 (90.0 [60, 98]) | 4/4 (100.0 [51, 100]) | "
+                        "0/1 (0.0 [0, 79]) | 1 | 0 | 1 |")
+    # 6/8 against 9/10 without a push, 1/2 against 4/4 after pushes: the differences with Newcombe's intervals
+    assert lines[3].startswith("| household meshes (held-out family) | 12 | 6/8 (75.0 [41, 93]), -15.0 [")
+    assert "| 1/2 (50.0 [9, 91]), -50.0 [" in lines[3]
+    assert lines[3].endswith("| 1/1 (100.0 [21, 100]) | 3 | 1 | 0 |")
 
 
 def test_layouts_table_pools_the_eight_cases_and_each_generated_kind():

@@ -114,3 +114,40 @@ def test_bad_push_workers_are_named():
 
     with pytest.raises(ValueError, match="push.workers"):
         PushSettings(workers=-1).validate()
+
+
+def test_a_budget_of_the_five_push_check_is_the_check_with_that_push_limit(tiny_checkpoints):
+    """The report's push-budget table reads "freed within k pushes" off the check's episodes as what the check with
+    ``push.max = k`` gives: each pusher's first k pushes do not depend on the limit (episodes stop at the first
+    success, random pushes are drawn per target, the simulation is deterministic)."""
+    from epg.models.checkpoint import load_checkpoint
+    from epg.policy.episodes import PushEpisodes
+    from epg.policy.grasp_module import EPGGraspModule
+    from epg.policy.imagination import GraspImagination
+    from epg.report.push_budget import budget_counts
+    from epg.sim.env import PushGraspSim
+    from epg.sim.masks import SimMasks
+
+    graspnet, criticnet = load_checkpoint(tiny_checkpoints["graspnet"])[0], load_checkpoint(tiny_checkpoints[
+        "criticnet"])[0]
+    pushnet = load_checkpoint(tiny_checkpoints["pushnet"], train=True)[0]
+    runs = {}
+    with PushGraspSim(SIM) as sim:
+        grasp = EPGGraspModule(graspnet, criticnet, sim.space, 16)
+        criticnet.train()
+        d = SIM.push_distance_m
+        pushers = {"random": random_pusher(sim.space, d, 0.12), "pushnet": pushnet_pusher(sim.space, d, 0.12)}
+        for limit in (1, 3):
+            env = PushEpisodes(sim, GraspImagination(sim, grasp), SimMasks(), limit, 1, 1, "test",
+                               np.random.default_rng(0))
+            runs[limit] = compare_pushers(env, pushnet, pushers, 6, (4, 5))[0]
+    full = runs[3]
+    assert [(e["scene"], e["object"]) for e in runs[1]["episodes"]] == [(e["scene"], e["object"])
+                                                                        for e in full["episodes"]]
+    assert sum(len(e["random"]["pushes"]) for e in full["episodes"]) > full["targets"]  # some took more than one
+    for arm in ("pushnet", "random"):
+        assert [e[arm]["success"] for e in runs[1]["episodes"]] == [
+            e[arm]["success"] and len(e[arm]["pushes"]) <= 1 for e in full["episodes"]]
+        assert [e[arm]["pushes"][:1] for e in runs[1]["episodes"]] == [e[arm]["pushes"][:1] for e in full["episodes"]]
+    one = budget_counts(full, 1)
+    assert (one["pushnet"], one["random"]) == (runs[1]["pushnet"]["successes"], runs[1]["random"]["successes"])

@@ -177,31 +177,61 @@ def test_the_report_tables_each_pushnets_check_against_random_pushes():
     assert lines[5] == "| never | 0 | - | - | - | - | - | - | not run |"  # push.max=0: no pusher was checked
 
 
-def _episode(pushnet: int | None, random: int | None) -> dict:
-    """A push-gain record: each pusher freed its target after that many pushes (None: not within push.max = 5)."""
+def _episode(pushnet: int | None, random: int | None, limit: int = 5) -> dict:
+    """A push-gain record: each pusher freed its target after that many pushes (None: not within push.max)."""
     def arm(k):
-        return {"success": k is not None, "pushes": [(0.0, 0.0, 0.0)] * (5 if k is None else k)}
+        return {"success": k is not None, "pushes": [(0.0, 0.0, 0.0)] * (limit if k is None else k)}
     return {"scene": 0, "object": 1, "before": 0.3, "pushnet": arm(pushnet), "random": arm(random)}
 
 
-def test_the_first_push_table_counts_targets_freed_by_one_push_paired_from_the_checks_episodes():
+def test_the_push_budget_table_counts_targets_freed_within_k_pushes_paired_from_the_checks_episodes(tmp_path):
     """The bandit learns the reward of one push, and five random pushes free most targets (the five-push check
-    saturates): the report also counts, from push_gain.json's episodes, the targets each pusher freed with its
-    first push, paired on the same targets with the sign test, and the pushes each used in all."""
-    from epg.report.evaluation import first_push_counts, first_push_table
+    saturates): the report also counts, from push_gain.json's episodes, the targets each pusher freed within its
+    first k pushes for every k, paired on the same targets with the sign test, Holm-adjusted over the budgets."""
+    from epg.report.push_budget import budget_counts, budget_curves, push_budget_chart, push_budget_table
 
-    # 10 freed by PushNet's first push and not by random's; 1 the other way; 3 by both; 6 by neither at once
+    # 10 freed by PushNet's first push and by random's third; 1 freed by random's first and PushNet's second; 3 by
+    # both at once; 6 by neither within five
     episodes = [_episode(1, 3)] * 10 + [_episode(2, 1)] + [_episode(1, 1)] * 3 + [_episode(None, None)] * 6
-    c = first_push_counts({"targets": 20, "episodes": episodes})
-    assert (c["pushnet"], c["random"], c["pushnet_only"], c["random_only"]) == (13, 4, 10, 1)
-    assert c["sign_test_p"] == pytest.approx(2 * (1 + 11) / 2**11)  # 1 of 11 discordant pairs
-    assert (c["pushes_pushnet"], c["pushes_random"]) == (10 + 2 + 3 + 30, 30 + 1 + 3 + 30)
-    lines = first_push_table({"twin": {"targets": 20, "episodes": episodes}, "none": {"targets": 0}}).splitlines()
-    assert lines[2].startswith("| twin | 20 | 13 (65.0 % [")
-    assert "| 10 | 1 | 0.0117 | 45 / 64 | ahead |" in lines[2]
-    assert lines[3] == "| none | - | - | - | - | - | - | - | not run |"
-    level = first_push_counts({"targets": 2, "episodes": [_episode(1, 2), _episode(2, 1)]})
-    assert (level["pushnet_only"], level["random_only"], level["sign_test_p"]) == (1, 1, 1.0)
+    gain = {"targets": 20, "episodes": episodes}
+    first = budget_counts(gain, 1)
+    assert (first["pushnet"], first["random"], first["pushnet_only"], first["random_only"]) == (13, 4, 10, 1)
+    assert first["sign_test_p"] == pytest.approx(2 * (1 + 11) / 2**11)  # 1 of 11 discordant pairs
+    assert (first["pushes_pushnet"], first["pushes_random"]) == (20, 20)  # one each
+    second = budget_counts(gain, 2)
+    assert (second["pushnet"], second["random"], second["pushnet_only"], second["random_only"]) == (14, 4, 10, 0)
+    third = budget_counts(gain, 3)  # random's third pushes catch up: level
+    assert (third["pushnet"], third["random"], third["pushnet_only"], third["random_only"]) == (14, 14, 0, 0)
+    assert (third["pushes_pushnet"], third["pushes_random"]) == (10 + 2 + 3 + 18, 30 + 1 + 3 + 18)
+    curves = budget_curves(gain, 5)
+    assert [c["budget"] for c in curves] == [1, 2, 3, 4, 5]
+    raw = [c["sign_test_p"] for c in curves]
+    assert raw[2:] == [1.0, 1.0, 1.0] and curves[4]["pushnet"] == 14
+    # Holm over the five budgets: the smallest p times 5, the next times 4 (and never below the one before)
+    assert curves[1]["holm_p"] == pytest.approx(5 * raw[1])
+    assert curves[0]["holm_p"] == pytest.approx(max(5 * raw[1], 4 * raw[0]))
+    lines = push_budget_table({"twin": (gain, 5), "none": ({"targets": 0}, 5), "never": (gain, 0)}).splitlines()
+    assert len(lines) == 2 + 5 + 2
+    assert lines[2].startswith("| twin | 1 | 20 | 13 (65.0 % [")
+    assert lines[2].endswith(f"| 10 | 1 | 0.0117 | {curves[0]['holm_p']:.3g} | 20 / 20 | ahead |")
+    assert lines[3].endswith(f"| 10 | 0 | {raw[1]:.3g} | {curves[1]['holm_p']:.3g} | 27 / 36 | ahead |")
+    assert lines[4].endswith("| 0 | 0 | 1 | 1 | 33 / 52 | level |")
+    assert lines[7] == "| none | - | - | - | - | - | - | - | - | - | not run |"
+    assert lines[8] == "| never | - | - | - | - | - | - | - | - | - | not run |"  # push.max = 0
+    # the verdict reads the adjusted p: 6 of 6 discordant pairs at the first push is p = 0.031 raw, 0.0625 over
+    # two budgets, so not "ahead"
+    many = {"targets": 10, "episodes": [_episode(1, None, 2)] * 6 + [_episode(None, None, 2)] * 4}
+    row = push_budget_table({"close": (many, 2)}).splitlines()[2]
+    assert f"| 6 | 0 | {2 / 2**6:.3g} | {2 * 2 / 2**6:.3g} |" in row and row.endswith("| level |")
+    once = {"targets": 10, "episodes": [_episode(1, None, 1)] * 6 + [_episode(None, None, 1)] * 4}
+    assert push_budget_table({"close": (once, 1)}).splitlines()[2].endswith("| ahead |")  # one budget: raw p
+    # budgets past the check's own limit would repeat its last row: refused
+    with pytest.raises(ValueError, match="push.max = 3"):
+        budget_curves(gain, 3)
+    assert push_budget_chart({"twin": (gain, 5), "none": ({"targets": 0}, 5)}, tmp_path / "budget.png")
+    assert (tmp_path / "budget.png").stat().st_size > 1000
+    assert not push_budget_chart({"none": ({"targets": 0}, 5)}, tmp_path / "nothing.png")
+    assert not (tmp_path / "nothing.png").exists()
 
 
 def test_a_new_row_reaches_every_part_of_the_report_from_its_registry_entry(monkeypatch, tmp_path):
@@ -210,7 +240,7 @@ def test_a_new_row_reaches_every_part_of_the_report_from_its_registry_entry(monk
     from epg.methods import baselines as family
     from epg.methods import find
     from epg.methods.spec import Stage
-    from epg.report.evaluation import first_push_table
+    from epg.report.push_budget import push_budget_table
     from pipeline import report
 
     stage = Stage("train_my_method", "pipeline.train_baseline", (), ("baselines",),
@@ -230,11 +260,15 @@ def test_a_new_row_reaches_every_part_of_the_report_from_its_registry_entry(monk
     assert notes.index("Xu et al. 2021") < notes.index("My method") < notes.index("Wang et al. 2022")
     assert "my_method" in report.failed_rows(registry, metrics)
     assert report._push_checks(registry, metrics)["my PushNet"]["eval_targets"] == 4
-    assert report._push_gains(registry, tmp_path)["my PushNet"] == {}  # its stage has not run: "not run"
+    assert report._push_budgets(registry, tmp_path)["my PushNet"] == ({}, 0)  # its stage has not run: "not run"
     (tmp_path / "mine").mkdir()
     (tmp_path / "mine" / "push_gain.json").write_text(json.dumps({"targets": 1, "episodes": [_episode(1, None)]}))
-    first = first_push_table(report._push_gains(registry, tmp_path)).splitlines()
-    assert any(line.startswith("| my PushNet | 1 | 1 (100.0 % [") for line in first)
+    with pytest.raises(FileNotFoundError, match="settings.json"):  # the check's push.max comes from its settings
+        report._push_budgets(registry, tmp_path)
+    (tmp_path / "mine" / "settings.json").write_text(json.dumps({"push": {"max": 5}}))
+    assert report._push_budgets(registry, tmp_path)["my PushNet"][1] == 5
+    budgets = push_budget_table(report._push_budgets(registry, tmp_path)).splitlines()
+    assert any(line.startswith("| my PushNet | 1 | 1 | 1 (100.0 % [") for line in budgets)
     pics = tmp_path / "evaluate" / "my_method" / "goal" / "pictures"
     pics.mkdir(parents=True)
     (pics / "my_method_1.png").write_bytes(b"")

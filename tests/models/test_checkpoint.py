@@ -134,6 +134,8 @@ def test_a_checkpoint_of_an_older_net_names_its_file(tmp_path, small_settings):
 def test_loading_draws_no_initial_weights_and_gives_the_nets_built_with_them(tmp_path, small_settings, kind):
     # load_checkpoint builds the escnn convolutions without their (costly, random) initialisation: the net must be
     # the one a fully initialised build gives once the same weights are loaded, buffers included
+    torch.manual_seed(2)
+    before_any_load = build_model(kind, small_settings(image_size=32)).state_dict()
     torch.manual_seed(1)
     settings = small_settings(image_size=32)
     path = save_checkpoint(tmp_path / f"{kind}.pt", build_model(kind, settings),
@@ -145,10 +147,7 @@ def test_loading_draws_no_initial_weights_and_gives_the_nets_built_with_them(tmp
     assert all(torch.equal(a, b) for a, b in zip(loaded.state_dict().values(), initialised.state_dict().values(),
                                                  strict=True))
     assert torch.equal(outputs(loaded.eval(), inputs(kind)), outputs(initialised.eval(), inputs(kind)))
-    # and a net built outside a load still draws its weights (from the seed: the same draw twice)
+    # and a net built after a load draws its weights again: the same as the same seed gave before any load
     torch.manual_seed(2)
-    first = build_model(kind, settings).state_dict()
-    torch.manual_seed(2)
-    again = build_model(kind, settings).state_dict()
-    assert all(torch.equal(first[k], again[k]) for k in first)
-    assert not all(torch.equal(first[k], initialised.state_dict()[k]) for k in first)
+    after_a_load = build_model(kind, settings).state_dict()
+    assert all(torch.equal(before_any_load[k], after_a_load[k]) for k in before_any_load)
