@@ -2165,6 +2165,9 @@ stages:
       - reports/train_push/push_gain.json
       - reports/twins/train_push/push_gain.json
       - reports/baselines/pushnet_wang_grasp/push_gain.json
+      - reports/train_push/settings.json
+      - reports/twins/train_push/settings.json
+      - reports/baselines/pushnet_wang_grasp/settings.json
       - epg/evaluation/results.py
       - epg/evaluation/stats.py
       - epg/methods/__init__.py

@@ -26,6 +26,12 @@ def _rate(k: int, n: int) -> dict:
     return {"rate": k / n if n else None, "ci95": list(wilson(k, n)), "count": k, "of": n}
 
 
+def _difference(k: int, n: int, k_base: int, n_base: int) -> str:
+    """``k / n`` minus ``k_base / n_base`` in points, with Newcombe's 95 % interval (unpaired samples)."""
+    lo, hi = newcombe(k, n, k_base, n_base)
+    return f"{100 * (k / n - k_base / n_base):+.1f} [{100 * lo:+.0f}, {100 * hi:+.0f}]"
+
+
 def heldout_table(sets: dict[str, dict], config: str, counts: list[int]) -> str:
     """GSR (%) per object count and pooled, of ``config`` on each object set ({set: goal results.json}), and
     the pooled GSR's difference from the test split's (Newcombe's interval; different scenes, so unpaired)."""
@@ -37,8 +43,7 @@ def heldout_table(sets: dict[str, dict], config: str, counts: list[int]) -> str:
         k, m = _pooled(by, counts)
         diff = "-"
         if base is not None and name != "test" and m and base[1]:
-            lo, hi = newcombe(k, m, *base)
-            diff = f"{100 * (k / m - base[0] / base[1]):+.1f} [{100 * lo:+.0f}, {100 * hi:+.0f}]"
+            diff = _difference(k, m, *base)
         cells = [_pct(by[str(n)]["gsr"]) if str(n) in by else "-" for n in counts]
         lines.append(f"| {SET_LABELS.get(name, name)} | " + " | ".join(cells) + f" | {_pct(_rate(k, m))} | {diff} |")
     return "\n".join(lines)
@@ -104,8 +109,7 @@ def heldout_failure_table(sets: dict[str, dict], config: str, counts: list[int])
             cell = f"{k}/{n} ({_pct(_rate(k, n))})"
             kb, nb = sum(e["success"] for e in base[g]), len(base[g])
             if name != "test" and n and nb:
-                lo, hi = newcombe(k, n, kb, nb)
-                cell += f", {100 * (k / n - kb / nb):+.1f} [{100 * lo:+.0f}, {100 * hi:+.0f}]"
+                cell += f", {_difference(k, n, kb, nb)}"
             cells.append(cell)
         limit = [e for e in es if e.get("decision") == "push limit"]
         kl = sum(e["success"] for e in limit)
@@ -132,8 +136,7 @@ def layouts_table(constrained: dict, layouts: dict, configs: tuple[str, ...]) ->
         cells = [f"{gen[k]['successes']}/{gen[k]['iterations']}" if k in gen else "-" for k in kinds]
         diff = "-"
         if n8 and ng:
-            lo, hi = newcombe(kg, ng, k8, n8)
-            diff = f"{100 * (kg / ng - k8 / n8):+.1f} [{100 * lo:+.0f}, {100 * hi:+.0f}]"
+            diff = _difference(kg, ng, k8, n8)
         lines.append(f"| {config} | {k8}/{n8} ({_pct(_rate(k8, n8))}) | " + " | ".join(cells)
                      + f" | {kg}/{ng} ({_pct(_rate(kg, ng))}) | {diff} |")
     return "\n".join(lines)

@@ -163,7 +163,9 @@ def report_stage(rows: dict[str, Row], training: list[Stage]) -> Stage:
     results = [f"{results_dir(r, t)}/results.json" for r in rows.values() for t in r.tasks]
     results += generalisation_results()
     metrics = [m for s in training for m in s.metrics]
-    checks = [f for s in training for f in s.reports if f.endswith("/push_gain.json")]  # the push-budget table
+    # the push-budget table: each check's episodes and, beside them, the settings that give its push.max
+    checks = [f for s in training for f in s.reports if f.endswith("/push_gain.json")]
+    checks += [f.replace("push_gain.json", "settings.json") for f in checks]
     return Stage("report", "pipeline.report", ("--reports", "reports"), (),
                  data=tuple(results + metrics + checks), reports=("reports/README.md", "reports/figures"),
                  imports=(*FAMILIES, *dict.fromkeys(_module(r.notes) for r in rows.values() if r.notes)),

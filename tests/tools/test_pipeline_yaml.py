@@ -142,3 +142,17 @@ def test_the_baselines_plots_are_the_gated_rows_training_curves(monkeypatch):
     assert "reports/baselines/wang2022/curve.csv: [success, reward]" in text
     monkeypatch.setitem(baselines.ROWS, "xu2021", replace(baselines.ROWS["xu2021"], gated=False))
     assert "reports/baselines/xu2021/curve.csv" not in pipeline_yaml.plots_yaml()
+
+
+def test_the_report_depends_on_each_push_checks_settings_which_give_its_push_limit():
+    # the push-budget table reads push.max from the settings.json beside each push_gain.json: a dep, so that a
+    # rerun of the check with another limit reruns the report
+    from epg.tools.pipeline_yaml import stages
+
+    by_name = {s.name: s for s in stages()}
+    checks = [f for s in by_name.values() for f in s.reports if f.endswith("/push_gain.json")]
+    assert len(checks) == 3
+    for check in checks:
+        settings = check.replace("push_gain.json", "settings.json")
+        assert any(settings in s.reports for s in by_name.values()), settings  # a stage writes it
+        assert settings in by_name["report"].data, settings
